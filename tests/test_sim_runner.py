@@ -69,6 +69,16 @@ def test_finished_run_is_reused_not_repeated(fake_yade, params, tmp_path):
     assert json.loads((tmp_path / "run" / "params.json").read_text()) == params
 
 
+def test_relative_run_dir_works(fake_yade, params, tmp_path, monkeypatch):
+    """YADE runs with the run directory as its cwd: a relative run dir (``calib run`` with a
+    relative out dir, as in the README) must not be resolved twice (runs/x/runs/x/params.json)."""
+    fake_yade("ok")
+    monkeypatch.chdir(tmp_path)
+    result = run_rig("drop", params, "runs/study/runs/abc")
+    assert result.result["params"] == params
+    assert (tmp_path / "runs/study/runs/abc/result.json").exists()
+
+
 def test_changed_params_rerun(fake_yade, params, tmp_path):
     """A result echoing other params does not count as done for these params."""
     fake_yade("ok")

@@ -100,7 +100,7 @@ def run_rig(
     timeout_s: float | None = 3600.0,
 ) -> RunResult:
     """Run ``rig`` with fully resolved ``params`` in ``run_dir`` (reusing a valid result)."""
-    run_dir = Path(run_dir)
+    run_dir = Path(run_dir).absolute()  # YADE runs with the run directory as its cwd
     run_dir.mkdir(parents=True, exist_ok=True)
     cached = load_result(run_dir, rig, params)
     if cached is not None:
