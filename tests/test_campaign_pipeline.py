@@ -256,10 +256,17 @@ def test_ascent_steps_back_when_the_error_rises_at_once(tmp_path):
     assert path["step"].tolist() == [0, 1, 2] and "step 0" in decision["reason"]
 
 
-def test_turning_step_is_the_first_minimum():
-    """The ascent stops at the first step whose successor has a larger relative error."""
-    assert _turning_step([30.0, 10.0, 5.0, 12.0, 3.0]) == 2
-    assert _turning_step([30.0, 20.0, 10.0]) is None
+def test_turning_step_is_where_the_error_passes_its_minimum():
+    """The error passes its minimum where the response crosses the target (the closer step of
+    the two) or after two successive rises on one side; one noisy rise is not a turn."""
+    target = 31.07
+    assert _turning_step([20.0, 25.0, 30.0, 33.0], target) == 2  # crosses: 30 is closer than 33
+    assert _turning_step([20.0, 25.0, 29.0, 31.5], target) == 3  # crosses: the later step is closer
+    # the real quick rice-straw path: 13.8 -> 10.1 deg (scatter) while the friction rose
+    assert _turning_step([13.76, 10.09, 21.0, 28.0, 34.5], target) == 3
+    assert _turning_step([25.0, 28.0, 27.0, 24.0], target) == 1  # two rises on the low side
+    assert _turning_step([13.76, 10.09], target) is None  # one rise: keep climbing
+    assert _turning_step([10.0, 20.0, 30.0], target) is None
 
 
 def test_point_seeds_are_stable():

@@ -6,9 +6,12 @@ ran. ``submit`` returns a future; ``wait`` returns the finished ones (at most ``
 seconds, so Ctrl-C is seen); ``abort`` stops the running tasks (their YADE processes are
 killed by the runner) and ``close`` frees the workers.
 
-- :class:`LocalBackend`: ``workers`` processes (default: one per core), each running one
-  single-thread YADE process at a time. Workers ignore SIGINT; on Ctrl-C the controller
-  terminates them, and the runner kills their YADE process groups.
+- :class:`LocalBackend`: ``workers`` threads (default: one per core), each driving one
+  single-thread YADE process at a time (the work is in YADE; a thread only waits for it and
+  reads its result). On Ctrl-C the controller cancels the queued runs and kills the running
+  YADE process groups (:func:`calib.sim.runner.stop_all_runs`). Threads, not a process
+  pool: ``multiprocessing.Pool.terminate`` can deadlock on a queue lock held by a worker it
+  is terminating, which hung ``calib run`` after Ctrl-C.
 - :class:`InlineBackend`: runs each task in the calling process when it is submitted (tests,
   debugging).
 - :class:`DaskBackend`: ``calib run --scheduler tcp://HOST:8786`` sends the same tasks to a
@@ -20,15 +23,14 @@ killed by the runner) and ``close`` frees the workers.
 
 from __future__ import annotations
 
-import multiprocessing
 import os
-import signal
-from concurrent.futures import FIRST_COMPLETED, Future
+from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor
 from concurrent.futures import wait as futures_wait
 from typing import Any
 
 from calib.campaign.rigs import RunTask, execute_task
 from calib.errors import CalibError
+from calib.sim.runner import allow_runs, stop_all_runs
 
 __all__ = ["Backend", "DaskBackend", "InlineBackend", "LocalBackend", "make_backend"]
 
@@ -79,59 +81,35 @@ class InlineBackend(Backend):
         return future
 
 
-def _worker_init() -> None:
-    # Ctrl-C is the controller's to handle; SIGTERM (Pool.terminate) unwinds through the runner,
-    # which kills the run's YADE process group on the way out.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-    def _stop(signum, frame):
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, _stop)
-    os.environ["OMP_NUM_THREADS"] = "1"
-
-
-def _ready(_: int) -> bool:
-    import time
-
-    import calib.sim.runner  # noqa: F401  (what a YADE run imports first)
-
-    time.sleep(0.2)  # so that each worker takes one of these
-    return True
-
-
 class LocalBackend(Backend):
-    """A pool of ``workers`` processes on this machine."""
+    """``workers`` threads on this machine, each running one YADE process at a time."""
 
     kind = "local"
 
     def __init__(self, workers: int | None = None) -> None:
         self.workers = workers or default_workers()
-        self._pool = None  # started with the first run, so a finished study starts no process
+        self._pool: ThreadPoolExecutor | None = None  # started with the first run
 
     def start(self) -> LocalBackend:
-        """Start the workers now and wait until each has imported the runner (for timings)."""
+        """Start the worker threads now (they are cheap; kept for the benchmarks' timings)."""
         if self._pool is None:
-            self._pool = multiprocessing.get_context("spawn").Pool(self.workers, initializer=_worker_init)
-            self._pool.map(_ready, range(self.workers), chunksize=1)
+            allow_runs()
+            self._pool = ThreadPoolExecutor(self.workers, thread_name_prefix="calib-run")
         return self
 
     def submit(self, task: RunTask) -> Future:
         self.start()
-        future: Future = Future()
-        self._pool.apply_async(execute_task, (task,), callback=future.set_result, error_callback=future.set_exception)
-        return future
+        return self._pool.submit(execute_task, task)
 
     def abort(self, futures: set) -> None:
         if self._pool is not None:
-            self._pool.terminate()
-            self._pool.join()
+            self._pool.shutdown(wait=False, cancel_futures=True)
             self._pool = None
+        stop_all_runs()
 
     def close(self) -> None:
         if self._pool is not None:
-            self._pool.close()
-            self._pool.join()
+            self._pool.shutdown(wait=True)
             self._pool = None
 
 

@@ -16,6 +16,7 @@ import os
 import shutil
 import signal
 import subprocess
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,7 +24,10 @@ from typing import Any
 from calib.errors import SimulationError, YadeNotFoundError
 from calib.sim.schema import scripts_dir
 
-__all__ = ["RunResult", "run_id", "run_rig", "load_result", "yade_executable", "RESULT_SCHEMA_VERSION"]
+__all__ = [
+    "RunResult", "run_id", "run_rig", "load_result", "yade_executable", "RESULT_SCHEMA_VERSION",
+    "allow_runs", "stop_all_runs",
+]
 
 RESULT_SCHEMA_VERSION = 1
 LOG_TAIL_LINES = 25
@@ -49,6 +53,48 @@ class RunResult:
 
     def raw_path(self, key: str) -> Path:
         return self.run_dir / self.result["raw"][key]
+
+
+class _LiveRuns:
+    """The YADE processes this controller started and has not reaped (one per running thread).
+
+    Each YADE run has its own session (a Ctrl-C in the terminal does not reach it), so
+    stopping a campaign means killing these process groups: :func:`stop_all_runs`. After it, no
+    new run may start until :func:`allow_runs` (a run that was about to start is killed as
+    soon as it exists), so a thread that was between its task and ``Popen`` cannot leave a
+    YADE run behind.
+    """
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.procs: set[subprocess.Popen] = set()
+        self.stopped = False
+
+
+_LIVE = _LiveRuns()
+
+
+def stop_all_runs() -> int:
+    """Kill every running YADE process group and refuse new runs; returns how many were killed."""
+    with _LIVE.lock:
+        _LIVE.stopped = True
+        procs = list(_LIVE.procs)
+    for proc in procs:
+        _kill_group(proc)
+    return len(procs)
+
+
+def allow_runs() -> None:
+    """Let runs start again (after :func:`stop_all_runs`)."""
+    with _LIVE.lock:
+        _LIVE.stopped = False
+
+
+def _kill_group(proc: subprocess.Popen) -> None:
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
 
 
 def yade_executable() -> str:
@@ -116,21 +162,32 @@ def run_rig(
     env = dict(os.environ, OMP_NUM_THREADS="1")
     cmd = [exe, "-n", "-x", str(script), str(run_dir / "params.json"), str(run_dir / "result.json")]
     with log.open("w") as fh:
+        if _LIVE.stopped:
+            raise SimulationError(f"{rig} run not started: the campaign is stopping", run_dir)
         proc = subprocess.Popen(
             cmd, cwd=run_dir, stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env, start_new_session=True
         )
+        with _LIVE.lock:
+            _LIVE.procs.add(proc)
+            if _LIVE.stopped:
+                _kill_group(proc)
         try:
             code = proc.wait(timeout=timeout_s)
         except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
+            _kill_group(proc)
             proc.wait()
             raise SimulationError(
                 f"{rig} run exceeded its time limit of {timeout_s:g} s and was killed", run_dir, _log_tail(log)
             ) from None
         except BaseException:
-            os.killpg(proc.pid, signal.SIGKILL)
+            _kill_group(proc)
             proc.wait()
             raise
+        finally:
+            with _LIVE.lock:
+                _LIVE.procs.discard(proc)
+    if _LIVE.stopped:
+        raise SimulationError(f"{rig} run stopped: the campaign is stopping", run_dir)
     if code != 0:
         reason = next(
             (ln.split("calib-rig-error:", 1)[1].strip() for ln in reversed(_log_tail(log, 200).splitlines()) if "calib-rig-error:" in ln),

@@ -80,11 +80,25 @@ def _valid(ctx: RunContext, values: dict[str, float]) -> bool:
     return True
 
 
-def _turning_step(errors: list[float]) -> int | None:
-    """Index of the first step whose successor has a larger error, or None."""
-    for i in range(len(errors) - 1):
-        if errors[i + 1] > errors[i]:
-            return i
+def _turning_step(responses: list[float], target: float) -> int | None:
+    """Index of the step where the relative error to ``target`` passes its minimum, or None.
+
+    The error has passed its minimum at the first step that crosses the target (the response
+    changes side; the turn is the closer of the two steps), or, while the path stays on one side,
+    once the error has risen at two successive steps. A single rise is not enough: a DEM angle
+    has run-to-run scatter of several degrees (at quick fidelity steps 1 -> 2 of the rice-straw
+    path gave 13.8 -> 10.1 deg while the friction rose), and seed 000's "error passes its
+    minimum" means the trend, not one noisy step.
+    """
+    signed = [r - target for r in responses]
+    errors = [abs(d) for d in signed]
+    for i in range(1, len(signed)):
+        if signed[i - 1] == 0.0:
+            return i - 1
+        if signed[i] == 0.0 or signed[i - 1] * signed[i] < 0:
+            return i - 1 if errors[i - 1] <= errors[i] else i
+        if i >= 2 and errors[i] > errors[i - 1] > errors[i - 2]:
+            return i - 2
     return None
 
 
@@ -116,7 +130,11 @@ def run(ctx: RunContext) -> dict[str, Any]:
         chunk = points[len(outcomes): len(outcomes) + batch]
         outcomes += run_points(ctx, STAGE, chunk)
         errors = [relative_error_percent(o.response, target) for o in outcomes]
-        turn = _turning_step(errors)
+        turn = _turning_step([o.response for o in outcomes], target)
+    if turn is not None and turn + 1 == len(outcomes) < len(points):
+        # the closer step of a crossing is the last one run: run its successor, the +1 level
+        outcomes += run_points(ctx, STAGE, [points[turn + 1]])
+        errors = [relative_error_percent(o.response, target) for o in outcomes]
     first = 1  # the number of the path's first step
     if turn == 0 and _valid(ctx, values_with(study, _step_values(factors, 2 * path[0] - path[1]))):
         # the error rises from the start: the target lies behind it; look one step back
@@ -128,6 +146,8 @@ def run(ctx: RunContext) -> dict[str, Any]:
         turn = 1 if errors[0] > errors[1] else 0
     if turn is not None:  # steps past the turn ran only because of the batch size: not recorded
         outcomes, errors = outcomes[: turn + 2], errors[: turn + 2]
+        if turn + 1 >= len(path):  # the turn is the path's last step: its +1 level continues the path
+            path = np.vstack([path, 2 * path[-1] - path[-2]])
     frame = pd.DataFrame({"step": range(first, first + len(outcomes))})
     for j, f in enumerate(factors):
         frame[f.name] = [o.point.values[f.name] for o in outcomes]
@@ -146,13 +166,19 @@ def run(ctx: RunContext) -> dict[str, Any]:
                             "allow a step behind it: the target is within one step of the start; use a smaller "
                             "[ascent] step or start = \"centre\"")
     best = turn + first
+    responses = [o.response for o in outcomes]
+    if len(responses) > turn + 1 and (responses[turn] - target) * (responses[turn + 1] - target) <= 0:
+        after = f"the response crosses the target between steps {best} and {best + 1}"
+    elif len(responses) > turn + 1:
+        after = f"rises from step {best + 1} ({errors[turn + 1]:.2f}%) on"
+    else:
+        after = f"the response crossed the target between steps {best - 1} and {best}"
     levels = factors_around_run(factors, path[: turn + 2], turn)
     return write_decision(
         layout, STAGE,
         decision=f"centre the response surface on step {best}",
-        reason=(f"relative error to {target:g} is smallest at step {best} ({errors[turn]:.2f}%) and rises "
-                f"at step {best + 1} ({errors[turn + 1]:.2f}%); steps {best - 1} and {best + 1} give the -1 and +1 "
-                f"levels ({table})"),
+        reason=(f"relative error to {target:g} is smallest at step {best} ({errors[turn]:.2f}%) and {after}; "
+                f"steps {best - 1} and {best + 1} give the -1 and +1 levels ({table})"),
         inputs=hashes,
         outputs=[path_csv],
         direction=direction,
