@@ -58,6 +58,9 @@ def export_batch(study: Study, stage: str, out: str | Path | None = None) -> tup
     from calib.sim.runner import run_id
     from calib.sim.schema import scripts_dir
 
+    if study.stages.method == "sequential":
+        raise StudyError("export-batch: the sequential method ([stages] method = \"sequential\") chooses each batch "
+                         "from the runs before it, so its runs cannot be listed in advance; use 'calib run'")
     if stage not in STAGES:
         raise StudyError(f"unknown stage {stage!r} (stages: {', '.join(STAGES)})")
     script = scripts_dir() / f"{study.rig.name}.py"

@@ -80,6 +80,8 @@ LOCK = ".lock"
 
 #: The stages in pipeline order.
 STAGES: tuple[str, ...] = ("screening", "ascent", "rsm", "optimize", "validation")
+#: The stage of ``[stages] method = "sequential"`` (instead of the five above).
+SEQUENTIAL_STAGE = "sequential"
 
 #: The files each stage writes (besides ``decision.json``), relative to its folder.
 STAGE_FILES: dict[str, tuple[str, ...]] = {
@@ -88,6 +90,7 @@ STAGE_FILES: dict[str, tuple[str, ...]] = {
     "rsm": ("design.csv", "fit.json"),
     "optimize": ("solutions.json",),
     "validation": ("repeats.csv", "summary.json"),
+    SEQUENTIAL_STAGE: ("result.json", "runs.csv", "region.png"),
 }
 
 
@@ -139,8 +142,8 @@ class StudyLayout:
 
     def stage_dir(self, stage: str) -> Path:
         """``stages/<stage>/``."""
-        if stage not in STAGES:
-            raise ValueError(f"unknown stage {stage!r} (stages: {', '.join(STAGES)})")
+        if stage not in STAGES and stage != SEQUENTIAL_STAGE:
+            raise ValueError(f"unknown stage {stage!r} (stages: {', '.join(STAGES)}, {SEQUENTIAL_STAGE})")
         return self.root / STAGES_DIR / stage
 
     def stage_file(self, stage: str, name: str) -> Path:

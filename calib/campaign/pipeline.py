@@ -27,7 +27,7 @@ from calib.campaign.records import (
     stage_is_current,
     write_json,
 )
-from calib.campaign.stages import PIPELINE
+from calib.campaign.stages import pipeline_for
 from calib.campaign.store import RunStore
 from calib.campaign.study import Study
 from calib.errors import CampaignError
@@ -103,7 +103,7 @@ def run_campaign(
     store = RunStore(layout.index)
     ctx = RunContext(study, layout, store, backend, logger, progress=progress, retry_failed=retry_failed)
     try:
-        for module in PIPELINE:
+        for module in pipeline_for(study):
             stage = module.STAGE
             hashes = input_hashes(layout, study, stage, module.inputs(ctx))
             if stage_is_current(layout, stage, hashes):
@@ -150,12 +150,38 @@ def _params_line(calibrated: dict[str, Any]) -> str:
     return ", ".join(f"{k} = {v:.4g}" for k, v in calibrated["params"].items())
 
 
+def _chosen_classic(ctx: RunContext) -> dict[str, Any]:
+    """The validation stage's chosen solution (settings, repeats' statistics, run ids)."""
+    summary = read_json(ctx.layout.stage_file("validation", "summary.json"))
+    return next(s for s in summary["solutions"] if s["solution"] == summary["chosen"])
+
+
+def _chosen_sequential(ctx: RunContext) -> dict[str, Any]:
+    """The sequential stage's recommended point in the validation summary's shape."""
+    import statistics
+
+    decision = read_json(ctx.layout.decision("sequential"))
+    response = ctx.study.target.response
+    recommended, validation = decision["recommended"], decision.get("validation")
+    values = list(validation["values"][response]) if validation else [recommended["observed"][response]]
+    mean = statistics.fmean(values)
+    sd = statistics.stdev(values) if len(values) > 1 else None
+    run_ids = decision["run_ids"]
+    seeds = [read_json(ctx.layout.run_dir(r) / "result.json").get("seed") for r in run_ids]
+    return {
+        "solution": 1, "settings": decision["settings"], "mean": mean, "sd": sd,
+        "cv_percent": (100.0 * sd / abs(mean)) if sd is not None and mean else None, "n": len(values),
+        "predicted": recommended["predicted"][response],
+        "relative_error_percent": 100.0 * abs(mean - ctx.study.target.value) / abs(ctx.study.target.value),
+        "run_ids": run_ids, "seeds": seeds,
+    }
+
+
 def _write_calibrated(ctx: RunContext, campaign_wall_s: float) -> dict[str, Any]:
     from calib import __version__
 
     study, layout = ctx.study, ctx.layout
-    summary = read_json(layout.stage_file("validation", "summary.json"))
-    chosen = next(s for s in summary["solutions"] if s["solution"] == summary["chosen"])
+    chosen = _chosen_sequential(ctx) if study.stages.method == "sequential" else _chosen_classic(ctx)
     params = {**study.held_values(), **chosen["settings"]}
     first = read_json(layout.run_dir(chosen["run_ids"][0]) / "result.json")
     rig_params = {k: v for k, v in first["params"].items() if k != "seed"}
@@ -165,13 +191,14 @@ def _write_calibrated(ctx: RunContext, campaign_wall_s: float) -> dict[str, Any]
     for r in rows:
         wall[r["run_id"]] = r["wall_s"] or 0.0
     hashes = {**study.input_hashes}
-    for module in PIPELINE:
+    for module in pipeline_for(study):
         hashes[layout.relative(layout.decision(module.STAGE))] = sha256_file(layout.decision(module.STAGE))
     data = {
         "schema_version": CALIBRATED_SCHEMA_VERSION,
         "study": study.name,
         "rig": study.rig.name,
         "fidelity": study.rig.fidelity,
+        "method": study.stages.method,
         "material": study.material_file,
         "params": params,
         "rig_params": rig_params,

@@ -45,7 +45,7 @@ def campaign_status(target: str | Path) -> dict[str, Any]:
     """The status of a study as a dict (``stages``: one entry per stage, in order)."""
     from calib.campaign.backends import InlineBackend
     from calib.campaign.executor import RunContext
-    from calib.campaign.stages import PIPELINE
+    from calib.campaign.stages import pipeline_for
     from calib.campaign.store import RunStore
 
     study, layout = open_study(target)
@@ -58,7 +58,7 @@ def campaign_status(target: str | Path) -> dict[str, Any]:
                 walls[row["stage"]] = walls.get(row["stage"], 0.0) + (row["wall_s"] or 0.0)
     ctx = RunContext(study, layout, None, InlineBackend(), None)
     stages = []
-    for module in PIPELINE:
+    for module in pipeline_for(study):
         stage = module.STAGE
         decision_path = layout.decision(stage)
         runs = counts.get(stage, {})

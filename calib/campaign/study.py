@@ -206,6 +206,41 @@ class ValidationOptions:
 
 
 @dataclass(frozen=True)
+class StagesOptions:
+    """Which method carries the study: the seeds' chain or the sequential surrogate search.
+
+    ``classic``: screening -> steepest ascent -> response surface -> optimisation -> validation
+    (the seeds' workflow). ``sequential``: one stage, :func:`calib.sequential.calibrate_sequential`
+    (Gaussian-process surrogate, batches of the worker count, the consistent region as result).
+    """
+
+    method: str = "classic"
+
+    def __post_init__(self) -> None:
+        _need(self.method in ("classic", "sequential"), "[stages] method",
+              f"{self.method!r} is not a method (classic or sequential)")
+
+
+@dataclass(frozen=True)
+class SequentialOptions:
+    """Options of the sequential method (``[stages] method = "sequential"``)."""
+
+    budget: int = 15
+    relative_tolerance: float = 0.02
+    n_sd: float = 2.0
+    n_initial: int = 0
+    validation_repeats: int = 3
+
+    def __post_init__(self) -> None:
+        _need(self.budget >= 2, "[sequential] budget", "must be 2 or more runs")
+        _need(0 < self.relative_tolerance < 1, "[sequential] relative_tolerance", "must be between 0 and 1 (0.02: 2 %)")
+        _need(self.n_sd > 0, "[sequential] n_sd", "must be positive")
+        _need(self.n_initial == 0 or 2 <= self.n_initial <= self.budget, "[sequential] n_initial",
+              "must be 0 (automatic) or between 2 and the budget")
+        _need(self.validation_repeats >= 0, "[sequential] validation_repeats", "must be 0 or more")
+
+
+@dataclass(frozen=True)
 class ExecutionOptions:
     """Where runs execute: local process pool (workers = cores by default) or a Dask scheduler."""
 
@@ -236,6 +271,8 @@ class Study:
     optimize: OptimizeOptions = field(default_factory=OptimizeOptions)
     validation: ValidationOptions = field(default_factory=ValidationOptions)
     execution: ExecutionOptions = field(default_factory=ExecutionOptions)
+    stages: StagesOptions = field(default_factory=StagesOptions)
+    sequential: SequentialOptions = field(default_factory=SequentialOptions)
     path: str = ""
     input_hashes: dict[str, str] = field(default_factory=dict)
 
@@ -245,10 +282,12 @@ class Study:
         names = [f.name for f in self.factors]
         _need(len(names) >= 2, "[factors]", "list 2 or more factors")
         _need(len(set(names)) == len(names), "[factors]", "a factor appears twice")
-        limit = {"plackett_burman": self.screening.runs - 1, "factorial": 7}[self.screening.design]
-        _need(len(names) <= limit, "[factors]", f"{len(names)} factors are more than the {self.screening.design} design takes ({limit})")
         both = sorted(set(names) & set(self.rig.fixed))
         _need(not both, "[fixed]", f"{', '.join(both)} is also a factor")
+        if self.stages.method != "classic":  # the sequential method has no screening or response surface
+            return
+        limit = {"plackett_burman": self.screening.runs - 1, "factorial": 7}[self.screening.design]
+        _need(len(names) <= limit, "[factors]", f"{len(names)} factors are more than the {self.screening.design} design takes ({limit})")
         if self.rsm.design == "bbd":
             _need(self.screening.min_factors >= 3, "[screening] min_factors", "a Box-Behnken design needs 3 or more factors: set min_factors = 3 or [rsm] design = \"ccd\"")
             _need(self.screening.max_factors <= 7, "[screening] max_factors", "a Box-Behnken design takes at most 7 factors")
@@ -292,6 +331,8 @@ class Study:
             "optimize": asdict(self.optimize),
             "validation": asdict(self.validation),
             "execution": asdict(self.execution),
+            "stages": asdict(self.stages),
+            "sequential": asdict(self.sequential),
             "resolved": {"study_file": self.path, "input_hashes": dict(self.input_hashes)},
         }
 

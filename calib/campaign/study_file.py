@@ -22,7 +22,7 @@ from calib.errors import CalibError, StudyError
 __all__ = ["load_study", "study_from_mapping"]
 
 _TABLES = ("study", "material", "rig", "fixed", "target", "factors", "screening", "ascent", "rsm",
-           "optimize", "validation", "execution")
+           "optimize", "validation", "execution", "stages", "sequential")
 _OPTION_CLASSES = {
     "screening": s.ScreeningOptions,
     "ascent": s.AscentOptions,
@@ -30,6 +30,8 @@ _OPTION_CLASSES = {
     "optimize": s.OptimizeOptions,
     "validation": s.ValidationOptions,
     "execution": s.ExecutionOptions,
+    "stages": s.StagesOptions,
+    "sequential": s.SequentialOptions,
 }
 _KEYS = {
     "study": {"name": str, "description": str, "source": str, "seed": int},

@@ -8,8 +8,14 @@ its files and returns its decision). Stages read only earlier stages' files.
 
 from __future__ import annotations
 
-from calib.campaign.stages import ascent, optimize, rsm, screening, validation
+from calib.campaign.stages import ascent, optimize, rsm, screening, sequential, validation
 
-__all__ = ["PIPELINE"]
+__all__ = ["PIPELINE", "SEQUENTIAL_PIPELINE", "pipeline_for"]
 
 PIPELINE = (screening, ascent, rsm, optimize, validation)
+SEQUENTIAL_PIPELINE = (sequential,)
+
+
+def pipeline_for(study) -> tuple:
+    """The stages of ``study``'s method (``[stages] method``)."""
+    return SEQUENTIAL_PIPELINE if study.stages.method == "sequential" else PIPELINE
