@@ -36,6 +36,14 @@ def test_bundled_seed_001_studies_load(name, target):
     assert study.target.value == target and study.rsm.design == "ccd" and not study.ascent.enabled
 
 
+def test_bundled_sequential_study_loads():
+    """The rice-straw study by the sequential method: seed 000's A, B, C with the steel pair held."""
+    study = load_study(STUDIES / "rice_straw_sequential.toml")
+    assert study.stages.method == "sequential" and study.sequential.budget == 15
+    assert study.factor_names == ["restitution_pp", "static_friction_pp", "rolling_friction_pp"]
+    assert study.target.value == 31.07 and study.rig.fixed["static_friction_pw"] == 0.55
+
+
 @pytest.mark.parametrize("name, rig", [("leymus_funnel", "funnel"), ("cotton_drum", "drum")])
 def test_funnel_and_drum_studies_load(name, rig):
     """The seed 002 and 003 studies name their rig's mixture parameters as factors."""
