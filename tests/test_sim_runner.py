@@ -30,6 +30,8 @@ FAKE = textwrap.dedent(
         sys.exit(3)
     if mode == "sleep":
         time.sleep(60)
+    if mode == "slow":
+        time.sleep(3)
     if mode == "noecho":
         params = dict(params, seed=params["seed"] + 1)
     open(os.path.join(os.path.dirname(result_path), "counter"), "a").write("x")
@@ -110,6 +112,30 @@ def test_overtime_run_is_killed(fake_yade, params, tmp_path):
     with pytest.raises(SimulationError, match="exceeded its time limit of 1 s"):
         run_rig("drop", params, tmp_path / "run", timeout_s=1)
     assert not (tmp_path / "run" / "result.json").exists()
+
+
+def test_run_left_by_a_killed_controller_is_waited_for_not_repeated(fake_yade, params, tmp_path):
+    """kill -9 of the controller leaves its YADE run going (own session); asking for the same run
+    again waits for that process and reuses its result instead of starting a second YADE."""
+    import signal
+    import subprocess
+    import time
+
+    fake_yade("slow")
+    run = tmp_path / "run"
+    code = ("import json, sys; from calib.sim.runner import run_rig; "
+            f"run_rig('drop', json.load(open({str(tmp_path / 'p.json')!r})), {str(run)!r})")
+    (tmp_path / "p.json").write_text(json.dumps(params))
+    controller = subprocess.Popen([sys.executable, "-c", code])
+    deadline = time.monotonic() + 30
+    while not (run / "log.txt").exists() or "Running script" not in (run / "log.txt").read_text():
+        assert time.monotonic() < deadline and controller.poll() is None
+        time.sleep(0.05)
+    os.kill(controller.pid, signal.SIGKILL)
+    controller.wait()
+    result = run_rig("drop", params, run)
+    assert result.reused and result.result["params"] == params
+    assert (run / "counter").read_text() == "x"  # one YADE execution, not two
 
 
 def test_result_must_echo_the_params(fake_yade, params, tmp_path):

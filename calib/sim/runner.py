@@ -10,6 +10,7 @@ A crash, a divergence, a time-out or a result that does not echo the params rais
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -151,6 +152,48 @@ def run_rig(
     cached = load_result(run_dir, rig, params)
     if cached is not None:
         return RunResult(run_dir, cached, reused=True)
+    with _run_lock(run_dir, rig, timeout_s) as lock_fd:
+        cached = load_result(run_dir, rig, params)  # finished by the run we waited for
+        if cached is not None:
+            return RunResult(run_dir, cached, reused=True)
+        return _start_and_wait(rig, params, run_dir, timeout_s, lock_fd)
+
+
+@contextlib.contextmanager
+def _run_lock(run_dir: Path, rig: str, timeout_s: float | None):
+    """Hold ``run_dir/run.lock`` for one YADE run; yields its file descriptor.
+
+    The descriptor is handed to the YADE process, so the lock lives as long as YADE does, even
+    when the controller that started it was killed (kill -9: YADE runs in its own session and
+    finishes). A resumed campaign asking for the same run then waits for that YADE process and
+    reuses its result instead of starting a second one in the same directory.
+    """
+    import fcntl
+    import time
+
+    fd = os.open(run_dir / "run.lock", os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if _LIVE.stopped:
+                    raise SimulationError(f"{rig} run not started: the campaign is stopping", run_dir) from None
+                if deadline is not None and time.monotonic() > deadline:
+                    raise SimulationError(
+                        f"{rig} run: another process has been running this run directory for more than "
+                        f"{timeout_s:g} s (a YADE run left by a killed controller?); stop it or remove {run_dir}",
+                        run_dir,
+                    ) from None
+                time.sleep(0.5)
+        yield fd
+    finally:
+        os.close(fd)
+
+
+def _start_and_wait(rig: str, params: dict[str, Any], run_dir: Path, timeout_s: float | None, lock_fd: int) -> RunResult:
     script = scripts_dir() / f"{rig}.py"
     if not script.exists():
         raise SimulationError(f"no rig script {script}")
@@ -165,7 +208,8 @@ def run_rig(
         if _LIVE.stopped:
             raise SimulationError(f"{rig} run not started: the campaign is stopping", run_dir)
         proc = subprocess.Popen(
-            cmd, cwd=run_dir, stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env, start_new_session=True
+            cmd, cwd=run_dir, stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
+            start_new_session=True, pass_fds=(lock_fd,),
         )
         with _LIVE.lock:
             _LIVE.procs.add(proc)
