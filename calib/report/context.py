@@ -5,7 +5,7 @@ value already formatted, so the templates only place text::
 
     {"schema_version", "title", "study": {name, description, source, directory, generated,
      calib_version}, "status": table, "headline": table,
-     "sections": [section 1 ... section 9]}
+     "sections": [section 1 ... section 9, and 10 "Model discrepancy" when discrepancy.json exists]}
 
 A section has ``number``, ``id`` (its template ``reports/sections/<id>.html.j2``), ``title``,
 ``done``, ``pending`` and its own tables (``{caption, columns, align, rows, note}``), figures
@@ -25,6 +25,7 @@ from pathlib import Path
 from calib import __version__
 from calib.errors import CalibError
 from calib.report.calibrated import calibrated_section
+from calib.report.discrepancy import discrepancy_section
 from calib.report.extras import extras_section
 from calib.report.figures import FigureWriter, draw_particle_model
 from calib.report.formatting import (
@@ -322,6 +323,9 @@ def build_context(study: StudyFiles, figures: FigureWriter | None = None) -> dic
         calibrated_section(study, info, resolved, _materials(study)),
         extras_section(study, figures),
     ]
+    discrepancy = discrepancy_section(study, figures, len(sections) + 1)  # only when discrepancy.json exists
+    if discrepancy is not None:
+        sections.append(discrepancy)
     meta = _study_meta(study.study, study.root)
     calibrated = study.calibrated or {}
     return {

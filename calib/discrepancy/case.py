@@ -1,0 +1,299 @@
+"""A discrepancy case file (``case.toml``): the base model, its factors, the conditions.
+
+The measured data sit beside it (``measured.csv``, optional ``profile.csv``, see
+:mod:`calib.discrepancy.data`). The case names no candidate effect: the workflow must find
+it. Every problem is one :class:`DiscrepancyError` naming the file, the table and key and the
+problem; unknown tables and keys are rejected. Relative paths are relative to the case file.
+
+Layout::
+
+    schema_version = 1
+    [case]
+    name = "cohesion_moisture"           # letters, digits, _ - .
+    description = "..."
+    seed = 0                             # first simulation seed
+
+    [model]
+    backend = "yade"                     # "yade" (calib.discrepancy.yade_model) or "standin"
+    material = "../../materials/leymus_straw.toml"   # yade only
+    fidelity = "fast"
+    seeds = 2                            # simulations (seeds) per point; their mean is the prediction
+    timeout_s = 3600.0
+    workers = 0                          # parallel runs (0: one per core)
+
+    [model.fixed]                        # model-level constants sent in every request (and set in the rigs:
+    rolling_friction = 0.0               # give the material's values); tied names (static_friction,
+    sphere_radius_m = 0.00285            # rolling_friction, restitution) allowed; elongation needs
+    density_kg_m3 = 228.0                # sphere_radius_m, cohesion's range scales with it and the density
+
+    [rigs.cylinder_lift]                 # rig keys fixed for one rig
+    cylinder_diameter_m = 0.05
+    [rigs.drum]
+
+    [factors.static_friction]            # base factors recalibrated over the conditions
+    low = 0.2
+    high = 0.9
+    start = 0.5                          # optional, default the centre
+
+    [conditions]
+    variables = ["moisture_pct", "drum_speed_rpm"]   # columns of measured.csv
+    held_out = ["lift_m25"]              # condition ids kept out of every calibration
+
+    [discrepancy]                        # options (all optional)
+    alpha = 0.01                         # family-wise (Holm) level for naming an effect
+    max_iterations = 6
+    fd_step = 0.1                        # finite-difference step, fraction of a factor's range
+
+A condition variable that is a key of the condition's rig (``drum_speed_rpm``) is set in the
+rig; the others (``moisture_pct``) reach the model only through effects.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from calib.discrepancy.model import DiscrepancyError
+
+__all__ = ["CASE_SCHEMA_VERSION", "BaseFactor", "Case", "DiscrepancyOptions", "ModelSpec", "load_case"]
+
+CASE_SCHEMA_VERSION = 1
+BACKENDS = ("yade", "standin")
+
+
+def _finite(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+@dataclass(frozen=True)
+class BaseFactor:
+    """A base-model parameter recalibrated over the conditions: ``[low, high]`` and a start value."""
+
+    name: str
+    low: float
+    high: float
+    start: float | None = None
+
+    def __post_init__(self) -> None:
+        where = f"[factors.{self.name}]"
+        if not (_finite(self.low) and _finite(self.high) and self.low < self.high):
+            raise DiscrepancyError(f"{where}: need finite low < high, got {self.low!r}, {self.high!r}")
+        if self.start is None:
+            object.__setattr__(self, "start", (self.low + self.high) / 2.0)
+        if not (_finite(self.start) and self.low <= self.start <= self.high):
+            raise DiscrepancyError(f"{where} start: {self.start!r} is not within [{self.low:g}, {self.high:g}]")
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """Which model simulates the conditions, at what fidelity, with how many seeds per point."""
+
+    backend: str = "yade"
+    material: str = ""
+    fidelity: str = "default"
+    seeds: int = 2
+    timeout_s: float = 3600.0
+    workers: int = 0
+    fixed: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.backend not in BACKENDS:
+            raise DiscrepancyError(f"[model] backend: {self.backend!r} is not one of {', '.join(BACKENDS)}")
+        if self.seeds < 1:
+            raise DiscrepancyError("[model] seeds: must be 1 or more")
+        if not (_finite(self.timeout_s) and self.timeout_s > 0):
+            raise DiscrepancyError("[model] timeout_s: must be a positive number of seconds")
+        if self.workers < 0:
+            raise DiscrepancyError("[model] workers: must be 0 (one per core) or more")
+
+
+@dataclass(frozen=True)
+class DiscrepancyOptions:
+    """Significance level, Gauss-Newton iterations and finite-difference step of the workflow."""
+
+    alpha: float = 0.01
+    max_iterations: int = 6
+    fd_step: float = 0.1
+
+    def __post_init__(self) -> None:
+        if not 0 < self.alpha < 1:
+            raise DiscrepancyError("[discrepancy] alpha: must be between 0 and 1")
+        if self.max_iterations < 1:
+            raise DiscrepancyError("[discrepancy] max_iterations: must be 1 or more")
+        if not 0 < self.fd_step <= 0.5:
+            raise DiscrepancyError("[discrepancy] fd_step: must be in (0, 0.5] (a fraction of the factor range)")
+
+
+@dataclass(frozen=True)
+class Case:
+    """A whole case, validated; ``directory`` holds ``measured.csv``."""
+
+    name: str
+    model: ModelSpec
+    factors: tuple[BaseFactor, ...]
+    variables: tuple[str, ...]
+    held_out: tuple[str, ...] = ()
+    rigs: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    options: DiscrepancyOptions = field(default_factory=DiscrepancyOptions)
+    description: str = ""
+    seed: int = 0
+    directory: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.name or not all(c.isalnum() or c in "_-." for c in self.name):
+            raise DiscrepancyError(f"[case] name: {self.name!r} must be letters, digits, '_', '-' or '.'")
+        names = [f.name for f in self.factors]
+        if not names:
+            raise DiscrepancyError("[factors]: list 1 or more base factors to calibrate")
+        if len(set(names)) != len(names):
+            raise DiscrepancyError("[factors]: a factor appears twice")
+        clash = sorted(set(names) & set(self.model.fixed))
+        if clash:
+            raise DiscrepancyError(f"[model.fixed] {clash[0]}: is also a factor")
+        if len(set(self.variables)) != len(self.variables):
+            raise DiscrepancyError("[conditions] variables: a variable appears twice")
+
+    @property
+    def factor_names(self) -> tuple[str, ...]:
+        return tuple(f.name for f in self.factors)
+
+    @property
+    def base_names(self) -> tuple[str, ...]:
+        """Every base model-level name: calibrated factors and fixed constants."""
+        return self.factor_names + tuple(self.model.fixed)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "schema_version": CASE_SCHEMA_VERSION,
+            "name": self.name,
+            "description": self.description,
+            "seed": self.seed,
+            "model": asdict(self.model) | {"fixed": dict(self.model.fixed)},
+            "rigs": {k: dict(v) for k, v in self.rigs.items()},
+            "factors": [asdict(f) for f in self.factors],
+            "variables": list(self.variables),
+            "held_out": list(self.held_out),
+            "options": asdict(self.options),
+        }
+
+    def particle_shape(self) -> str:
+        """The base model's particle shape: the material's ``[shape] kind`` (``sphere`` without a material)."""
+        if not self.model.material:
+            return "sphere"
+        try:
+            doc = tomllib.loads(Path(self.model.material).read_text(encoding="utf-8"))
+        except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise DiscrepancyError(f"[model] material: {self.model.material} cannot be read ({exc})") from None
+        return str(doc.get("shape", {}).get("kind", "sphere"))
+
+    def model_hash(self) -> str:
+        """SHA-256 of what a simulated value depends on (the model, not the data or options)."""
+        data = self.to_dict()
+        key = {"model": {k: v for k, v in data["model"].items() if k not in ("workers", "timeout_s")},
+               "rigs": data["rigs"]}
+        if self.model.material and Path(self.model.material).is_file():
+            key["material_sha256"] = hashlib.sha256(Path(self.model.material).read_bytes()).hexdigest()
+        return hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()
+
+
+_TABLES = {"schema_version", "case", "model", "rigs", "factors", "conditions", "discrepancy"}
+_KEYS: dict[str, dict[str, type]] = {
+    "case": {"name": str, "description": str, "seed": int},
+    "model": {"backend": str, "material": str, "fidelity": str, "seeds": int, "timeout_s": float, "workers": int, "fixed": dict},
+    "factor": {"low": float, "high": float, "start": float},
+    "conditions": {"variables": list, "held_out": list},
+    "discrepancy": {"alpha": float, "max_iterations": int, "fd_step": float},
+}
+
+
+def _typed(value: Any, kind: type, where: str) -> Any:
+    if kind is float and _finite(value):
+        return float(value)
+    if kind is int and isinstance(value, float) and value.is_integer():
+        return int(value)
+    if not isinstance(value, kind) or isinstance(value, bool):
+        raise DiscrepancyError(f"{where}: expected {kind.__name__}, got {value!r}")
+    return value
+
+
+def _table(doc: Mapping, name: str, keys: Mapping[str, type], where: str) -> dict[str, Any]:
+    table = doc.get(name, {})
+    if not isinstance(table, Mapping):
+        raise DiscrepancyError(f"{where}: must be a table")
+    out = {}
+    for key, value in table.items():
+        if key not in keys:
+            raise DiscrepancyError(f"{where} {key}: unknown key (known: {', '.join(keys)})")
+        out[key] = _typed(value, keys[key], f"{where} {key}")
+    return out
+
+
+def case_from_mapping(doc: Mapping[str, Any], directory: Path) -> Case:
+    """The validated case of a parsed ``case.toml`` (paths relative to ``directory``)."""
+    unknown = sorted(set(doc) - _TABLES)
+    if unknown:
+        raise DiscrepancyError(f"[{unknown[0]}]: unknown table or key (known: {', '.join(sorted(_TABLES))})")
+    version = doc.get("schema_version", CASE_SCHEMA_VERSION)
+    if version != CASE_SCHEMA_VERSION:
+        raise DiscrepancyError(f"schema_version: {version!r} is not {CASE_SCHEMA_VERSION}")
+    head = _table(doc, "case", _KEYS["case"], "[case]")
+    if "name" not in head:
+        raise DiscrepancyError("[case] name: missing")
+    model = _table(doc, "model", _KEYS["model"], "[model]")
+    fixed = dict(model.pop("fixed", {}))
+    for key, value in fixed.items():
+        if not _finite(value):
+            raise DiscrepancyError(f"[model.fixed] {key}: expected a finite number, got {value!r}")
+    if model.get("material"):
+        material = (directory / model["material"]).resolve()
+        if not material.is_file():
+            raise DiscrepancyError(f"[model] material: {material} does not exist")
+        model["material"] = str(material)
+    rigs = doc.get("rigs", {})
+    if not isinstance(rigs, Mapping) or not all(isinstance(v, Mapping) for v in rigs.values()):
+        raise DiscrepancyError("[rigs]: must hold one table [rigs.<rig>] of rig keys per rig")
+    factors_doc = doc.get("factors", {})
+    if not isinstance(factors_doc, Mapping):
+        raise DiscrepancyError("[factors]: must hold one table [factors.<name>] per factor")
+    factors = []
+    for name, table in factors_doc.items():
+        values = _table({name: table}, name, _KEYS["factor"], f"[factors.{name}]")
+        for key in ("low", "high"):
+            if key not in values:
+                raise DiscrepancyError(f"[factors.{name}] {key}: missing")
+        factors.append(BaseFactor(name, **values))
+    conditions = _table(doc, "conditions", _KEYS["conditions"], "[conditions]")
+    for key in ("variables", "held_out"):
+        if not all(isinstance(v, str) and v for v in conditions.get(key, [])):
+            raise DiscrepancyError(f"[conditions] {key}: must be a list of names")
+    return Case(
+        name=head["name"], description=head.get("description", ""), seed=head.get("seed", 0),
+        model=ModelSpec(fixed={k: float(v) for k, v in fixed.items()}, **model),
+        factors=tuple(factors), variables=tuple(conditions.get("variables", [])),
+        held_out=tuple(conditions.get("held_out", [])), rigs={k: dict(v) for k, v in rigs.items()},
+        options=DiscrepancyOptions(**_table(doc, "discrepancy", _KEYS["discrepancy"], "[discrepancy]")),
+        directory=str(directory),
+    )
+
+
+def load_case(path: str | Path) -> Case:
+    """Read and validate ``case.toml`` (or the ``case.toml`` of a directory)."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "case.toml"
+    if not path.is_file():
+        raise DiscrepancyError(f"{path}: no case file (a case directory holds case.toml and measured.csv)")
+    try:
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise DiscrepancyError(f"{path}: not valid TOML ({exc})") from None
+    try:
+        return case_from_mapping(doc, path.parent.resolve())
+    except DiscrepancyError as exc:
+        raise DiscrepancyError(f"{path}: {exc}") from None

@@ -1,0 +1,142 @@
+"""The result of the discrepancy workflow: serialises (``to_dict``), presents (``summary``), writes itself.
+
+:meth:`Diagnosis.write` puts ``discrepancy.json`` (schema-versioned) and ``discrepancy.txt``
+(the human table) in a folder, each written to a temporary file first and moved into place
+with ``os.replace``: a diagnosis file is complete or absent. The report reads
+``discrepancy.json`` (:data:`DIAGNOSIS_FILE`) from a study directory.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+__all__ = ["DIAGNOSIS_FILE", "DIAGNOSIS_SCHEMA_VERSION", "Diagnosis", "verdict"]
+
+DIAGNOSIS_FILE = "discrepancy.json"
+DIAGNOSIS_SCHEMA_VERSION = 1
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if hasattr(value, "item"):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _records(frame: pd.DataFrame | None) -> list[dict] | None:
+    return None if frame is None else _plain(frame.to_dict("records"))
+
+
+@dataclass(frozen=True)
+class Diagnosis:
+    """Everything the workflow found (see :func:`calib.discrepancy.workflow.diagnose`)."""
+
+    case: Any
+    measured: Any
+    base: Any
+    analysis: Any
+    ranking: dict
+    confirmations: list
+    chosen: Any
+    after: pd.DataFrame | None
+    gap_before: dict
+    gap_after: dict | None
+    evaluations: int
+    library: Any = None
+
+    @property
+    def chosen_name(self) -> str | None:
+        return self.chosen.name if self.chosen is not None else None
+
+    def to_dict(self) -> dict:
+        chosen = None
+        if self.chosen is not None:
+            row = next(r for r in self.ranking["candidates"] if r["effect"] == self.chosen.name)
+            confirmation = next(c for c in self.confirmations if c["effect"] == self.chosen.name)
+            chosen = {**self.chosen.to_dict(),
+                      "evidence": {k: row[k] for k in ("delta_aic", "delta_bic", "delta_chi2", "p_value", "p_holm",
+                                                       "fraction_explained", "strength", "units")},
+                      "recalibrated": confirmation["calibration"]["params"],
+                      "recalibrated_standard_errors": confirmation["calibration"]["standard_errors"],
+                      "confirmation": {k: v for k, v in confirmation.items() if k != "calibration"}}
+        return _plain({
+            "schema_version": DIAGNOSIS_SCHEMA_VERSION,
+            "case": self.case.to_dict(),
+            "conditions": [c.to_dict() for c in self.measured.conditions],
+            "noise": {"pooled_sd": self.measured.pooled_sd, "pooled_dof": self.measured.pooled_dof},
+            "base_calibration": self.base.to_dict(),
+            **self.analysis.to_dict(),
+            "ranking": self.ranking,
+            "confirmations": self.confirmations,
+            "chosen": chosen,
+            "residuals_after": _records(self.after),
+            "gap": {"before": self.gap_before, "after": self.gap_after},
+            "verdict": verdict(self),
+            "model_evaluations": self.evaluations,
+        })
+
+    def summary(self) -> str:
+        """The human table: residuals, tests, candidate ranking, chosen effect, gap before and after."""
+        from calib.discrepancy.formatting import format_diagnosis
+
+        return format_diagnosis(self.to_dict())
+
+    def write(self, folder: str | Path) -> tuple[Path, Path]:
+        """Write ``discrepancy.json`` and ``discrepancy.txt`` into ``folder`` atomically."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        texts = {DIAGNOSIS_FILE: json.dumps(self.to_dict(), indent=1, sort_keys=False) + "\n",
+                 "discrepancy.txt": self.summary() + "\n"}
+        temporaries = {}
+        try:
+            for name, text in texts.items():
+                handle, temporary = tempfile.mkstemp(dir=folder, prefix=f".{name}.", suffix=".tmp")
+                with os.fdopen(handle, "w", encoding="utf-8") as stream:
+                    stream.write(text)
+                temporaries[name] = temporary
+            for name, temporary in temporaries.items():
+                os.replace(temporary, folder / name)
+        finally:
+            for temporary in temporaries.values():
+                Path(temporary).unlink(missing_ok=True)
+        return folder / DIAGNOSIS_FILE, folder / "discrepancy.txt"
+
+
+def verdict(diagnosis: Diagnosis) -> str:
+    """One paragraph: the named effect with its evidence, or why none is named."""
+    lof = diagnosis.analysis.lack_of_fit
+    lof_text = f"lack-of-fit p = {lof['p_value']:.3g}" if lof.get("p_value") is not None else "lack of fit not testable"
+    if diagnosis.chosen is not None:
+        row = next(r for r in diagnosis.ranking["candidates"] if r["effect"] == diagnosis.chosen.name)
+        strength = ", ".join(f"{k} = {v:.4g}" + ("" if row["units"][k] == "1" else f" {row['units'][k]}")
+                             for k, v in row["strength"].items())
+        before, after = diagnosis.gap_before["z_rmse"]["all"], diagnosis.gap_after["z_rmse"]["all"]
+        others = [c for c in diagnosis.confirmations if c["confirmed"] and c["effect"] != diagnosis.chosen.name]
+        also = "".join(f" {c['effect']} was also confirmed but fits worse (chi2 {c['chi2_after']:.4g})." for c in others)
+        return (f"Missing effect: {diagnosis.chosen.name} ({diagnosis.chosen.meaning}). Base model: {lof_text}. "
+                f"Screening: delta-AIC = {row['delta_aic']:.1f}, Holm-adjusted p = {row['p_holm']:.2g}, it explains "
+                f"{100 * row['fraction_explained']:.0f} % of the residual chi-square beyond re-tuning the base factors; "
+                f"fitted {strength}. Confirmed by recalibration: standardised RMSE over all conditions "
+                f"{before:.2f} -> {after:.2f}.{also}")
+    tried = [c["effect"] for c in diagnosis.confirmations]
+    if tried:
+        return (f"No effect named: the screening favoured {', '.join(tried)}, but recalibrating with it did not "
+                f"lower the chi-square significantly without a larger held-out error ({lof_text}).")
+    if lof.get("p_value") is not None and lof["p_value"] < diagnosis.case.options.alpha:
+        return (f"No effect named: the base model disagrees with the data beyond noise ({lof_text}), but no candidate "
+                f"in the library explains the residual pattern better than noise; the missing effect is not in the "
+                f"library or these conditions cannot tell it from re-tuning the base factors.")
+    return f"No effect is missing: no candidate explains the residuals better than noise ({lof_text})."

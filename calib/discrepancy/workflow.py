@@ -1,0 +1,189 @@
+"""The discrepancy workflow: calibrate the base, find where it disagrees, name the missing effect, add it.
+
+:func:`diagnose` runs, on a case and a :class:`ConditionModel`:
+
+1. the base calibration (base factors, weighted least squares over the non-held-out
+   conditions, :func:`calib.discrepancy.calibrate.calibrate`), and its prediction at the
+   held-out conditions;
+2. the residual analysis (:mod:`calib.discrepancy.residuals`);
+3. the candidate screening and signatures (:mod:`calib.discrepancy.signatures`) and the
+   ranking (:mod:`calib.discrepancy.ranking`);
+4. the recalibration with the best significant candidate's parameter(s) added, and with
+   those of the candidates the screening cannot tell from it (delta-AIC within
+   :data:`AMBIGUITY_DAIC`); a candidate is confirmed when the nonlinear chi-square drop is
+   itself significant and the held-out error does not grow beyond noise; the confirmed one with the
+   lowest AIC is the chosen effect, and its gap before and after is reported.
+
+The result is a :class:`calib.discrepancy.diagnosis.Diagnosis`. The workflow reads
+``case.toml``, ``measured.csv`` and ``profile.csv`` only (never ``truth.json``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from calib.discrepancy.calibrate import ParameterRange, calibrate, residual_sigma
+from calib.discrepancy.case import Case
+from calib.discrepancy.data import MeasuredData, load_measured
+from calib.discrepancy.diagnosis import Diagnosis
+from calib.discrepancy.effects import EFFECTS, Effect
+from calib.discrepancy.evaluate import CachedModel, Prediction, predict
+from calib.discrepancy.gap import gap_summary
+from calib.discrepancy.model import ConditionModel, DiscrepancyError
+from calib.discrepancy.ranking import rank_candidates
+from calib.discrepancy.residuals import analyse_residuals, residual_table
+from calib.discrepancy.signatures import screen_candidates, signatures
+
+__all__ = ["AMBIGUITY_DAIC", "MAX_CONFIRMATIONS", "diagnose"]
+
+MAX_CONFIRMATIONS = 3
+#: candidates whose screening delta-AIC is within this of the best are recalibrated too
+AMBIGUITY_DAIC = 10.0
+
+
+def _check_data(case: Case, measured: MeasuredData) -> None:
+    ids = {c.id for c in measured.conditions}
+    unknown = [h for h in case.held_out if h not in ids]
+    if unknown:
+        raise DiscrepancyError(f"[conditions] held_out: {unknown[0]} is not a condition of measured.csv "
+                               f"(its conditions: {', '.join(sorted(ids))})")
+    if case.rigs:
+        stray = [c for c in measured.conditions if c.rig not in case.rigs]
+        if stray:
+            raise DiscrepancyError(f"condition {stray[0].id} of measured.csv uses the rig {stray[0].rig}, which case.toml "
+                                   f"does not simulate (its [rigs]: {', '.join(sorted(case.rigs))}); add [rigs.{stray[0].rig}] "
+                                   f"or drop that condition: measured and simulated conditions must match")
+    train = [c for c in measured.conditions if c.id not in case.held_out]
+    n_pairs = len(measured.pairs([c.id for c in train]))
+    need = len(case.factors) + 2
+    if len(train) < 2 or n_pairs < need:
+        raise DiscrepancyError(
+            f"{len(train)} calibration condition(s) with {n_pairs} measured value(s) cannot calibrate "
+            f"{len(case.factors)} base factor(s) and test an effect against noise: measure at least {need} "
+            f"condition-observable values outside the held-out conditions (more conditions, varying the "
+            f"condition variables {', '.join(case.variables) or '(none listed)'})")
+
+
+def _full_prediction(model: ConditionModel, point: Mapping[str, float], train: Prediction, measured: MeasuredData,
+                     held_out: list, seeds: list[int]) -> Prediction:
+    needed = {c.id: [o for cid, o in measured.pairs([c.id]) if cid == c.id] for c in held_out}
+    if not held_out:
+        return train
+    extra = predict(model, [point], held_out, seeds, needed)[0]
+    return Prediction(dict(point), {**train.mean, **extra.mean}, {**train.standard_error, **extra.standard_error}, train.seeds)
+
+
+def _recalibrate(case: Case, model: ConditionModel, measured: MeasuredData, effect: Effect, row: Mapping,
+                 base_params: Mapping[str, float], train: list, seeds: list[int], sigma: np.ndarray):
+    """Base factors plus the effect, started where the linear screening put them."""
+    shift = row.get("base_shift") or [0.0] * len(case.factors)
+    ranges = [ParameterRange(f.name, f.low, f.high, float(np.clip(base_params[f.name] + d, f.low, f.high)))
+              for f, d in zip(case.factors, shift, strict=True)]
+    for p in effect.parameters:
+        start = float(np.clip(row["strength"][p.name], p.low, p.high))
+        ranges.append(ParameterRange(p.name, p.low, p.high, start))
+    return calibrate(model, ranges, case.model.fixed, measured, train, seeds, max_iterations=case.options.max_iterations,
+                     fd_step=case.options.fd_step, sigma=sigma)
+
+
+def _held_out_z_rmse(table) -> float | None:
+    rows = table[table["held_out"]]
+    return float(np.sqrt(np.mean(rows["z"] ** 2))) if len(rows) else None
+
+
+def _held_out_worse(table_before, table_after) -> bool:
+    """Whether the held-out chi-square grew by more than noise does (95 % of chi-square, n held-out pairs)."""
+    before, after = table_before[table_before["held_out"]], table_after[table_after["held_out"]]
+    if not len(before):
+        return False
+    growth = float(np.sum(after["z"] ** 2) - np.sum(before["z"] ** 2))
+    return growth > float(stats.chi2.isf(0.05, len(before)))
+
+
+def _confirm(case, model, measured, ranking, by_name, base, train, held, seeds, sigma_all, table_before):
+    """Recalibrate the contenders: the best significant candidate and those within
+    :data:`AMBIGUITY_DAIC` of it (more if none is confirmed), at most :data:`MAX_CONFIRMATIONS`.
+
+    A contender is confirmed when its recalibrated chi-square drop is significant (chi-square
+    with k dof, below alpha, and positive delta-AIC) and, with held-out conditions, its
+    chi-square there has not grown by more than noise would (95 % point of chi-square).
+    """
+    significant = [r for r in ranking["candidates"] if r.get("significant")]
+    confirmations, tables = [], {}
+    held_before = _held_out_z_rmse(table_before)
+    for index, row in enumerate(significant[:MAX_CONFIRMATIONS]):
+        ambiguous = row["delta_aic"] >= significant[0]["delta_aic"] - AMBIGUITY_DAIC
+        if index > 0 and not ambiguous and any(c["confirmed"] for c in confirmations):
+            break
+        effect = by_name[row["effect"]]
+        recal = _recalibrate(case, model, measured, effect, row, base.params, train, seeds, base.sigma)
+        k = len(effect.parameters)
+        drop = base.chi2 - recal.chi2
+        p_value = float(stats.chi2.sf(max(drop, 0.0), k))
+        point = {**case.model.fixed, **recal.params}
+        full = _full_prediction(model, point, recal.prediction, measured, held, seeds)
+        tables[effect.name] = residual_table(measured, full, sigma_all, case.held_out)
+        held_after = _held_out_z_rmse(tables[effect.name])
+        held_ok = not _held_out_worse(table_before, tables[effect.name])
+        confirmations.append({
+            "effect": effect.name, "chi2_before": base.chi2, "chi2_after": recal.chi2, "delta_chi2": drop,
+            "p_value": p_value, "aic_after": recal.chi2 + 2 * (len(base.params) + k),
+            "held_out_z_rmse_before": held_before, "held_out_z_rmse_after": held_after,
+            "confirmed": bool(p_value < case.options.alpha and drop - 2 * k > 0 and held_ok),
+            "reason": "" if held_ok else "the error at the held-out conditions grew beyond noise",
+            "calibration": recal.to_dict()})
+    return confirmations, tables
+
+
+def diagnose(case: Case, model: ConditionModel, *, measured: MeasuredData | None = None,
+             cache_dir: str | Path | None = None, library: Mapping[str, Effect] = EFFECTS) -> Diagnosis:
+    """Run the whole workflow on ``case`` with ``model`` (see the module docstring)."""
+    if measured is None:
+        measured = load_measured(case.directory, case.variables)
+    _check_data(case, measured)
+    cached = CachedModel(model, cache_dir, case.model_hash())
+    seeds = [case.seed + i for i in range(case.model.seeds)]
+    train = [c for c in measured.conditions if c.id not in case.held_out]
+    held = [c for c in measured.conditions if c.id in case.held_out]
+    options = case.options
+
+    ranges = [ParameterRange(f.name, f.low, f.high, float(f.start)) for f in case.factors]
+    base = calibrate(cached, ranges, case.model.fixed, measured, train, seeds,
+                     max_iterations=options.max_iterations, fd_step=options.fd_step)
+    base_point = {**case.model.fixed, **base.params}
+    base_full = _full_prediction(cached, base_point, base.prediction, measured, held, seeds)
+    all_pairs = measured.pairs()
+    sigma_all = residual_sigma(measured, base_full, all_pairs)
+    analysis = analyse_residuals(measured, base, base_full, sigma_all, case.variables, case.held_out)
+
+    testable, skipped = screen_candidates(library, case.factor_names, case.base_names, train, len(base.pairs),
+                                          shape=case.particle_shape())
+    if not testable:
+        reasons = "; ".join(f"{s['effect']}: {s['reason']}" for s in skipped)
+        raise DiscrepancyError(f"no candidate effect can be tested with these data ({reasons})")
+    testable = [effect.scaled(base_point, train) for effect in testable]  # ranges and probes for these particles
+    by_name = {effect.name: effect for effect in testable}
+    sigs = signatures(cached, testable, base_point, base.prediction, train, seeds, base.pairs)
+    target = np.array([measured.mean(c, o) for c, o in base.pairs])
+    ranking = rank_candidates(target - base.prediction.vector(base.pairs), base.sigma, base.jacobian, sigs, options.alpha)
+    ranking["skipped"] = skipped
+
+    confirmations, tables = _confirm(case, cached, measured, ranking, by_name, base, train, held, seeds, sigma_all,
+                                     analysis.table)
+    confirmed = [c for c in confirmations if c["confirmed"]]
+    best = min(confirmed, key=lambda c: c["aic_after"]) if confirmed else None
+    for c in confirmations:
+        c["chosen"] = best is not None and c["effect"] == best["effect"]
+    chosen = by_name[best["effect"]] if best else None
+    after = tables[best["effect"]] if best else None
+
+    return Diagnosis(
+        case=case, measured=measured, base=base, analysis=analysis, ranking=ranking, confirmations=confirmations,
+        chosen=chosen, after=after, gap_before=gap_summary(analysis.table),
+        gap_after=gap_summary(after) if after is not None else None, evaluations=cached.evaluations,
+        library=library,
+    )
