@@ -39,6 +39,7 @@ from calib.report.formatting import (
     rows_of,
     table,
 )
+from calib.report.sequential import is_sequential, sequential_section
 from calib.report.stages import (
     StudyInfo,
     ascent_section,
@@ -305,24 +306,44 @@ def _chosen_run(study: StudyFiles) -> str | None:
     return (mine or rows)[0]["run_id"] if (mine or rows) else None
 
 
+def _sequential_run(study: StudyFiles) -> str | None:
+    """A finished run at the sequential method's recommended point (a validation repeat if any)."""
+    ids = ((study.calibrated or {}).get("provenance") or {}).get("validation_run_ids") or []
+    if not ids:
+        ids = (study.stage_file("sequential", "decision.json") or {}).get("run_ids") or []
+    return (ids[1:] or ids or [None])[0]
+
+
 def build_context(study: StudyFiles, figures: FigureWriter | None = None) -> dict:
     """The whole report as a plain dict (figures drawn only if ``figures`` has a directory)."""
     figures = figures or FigureWriter(None)
     info = _info(study)
-    chosen_run = _chosen_run(study)
+    sequential = is_sequential(study)
+    chosen_run = _sequential_run(study) if sequential else _chosen_run(study)
     resolved = _resolved_params(study, chosen_run)
-    comparison = _comparison(study, figures, chosen_run) if study.stage_done("validation") and chosen_run else []
-    sections = [
-        material_section(study, figures, info, resolved),
-        measurement_section(study, figures, info),
-        screening_section(study, figures, info),
-        ascent_section(study, figures, info),
-        rsm_section(study, figures, info),
-        optimize_section(study, figures, info),
-        validation_section(study, figures, info, comparison),
-        calibrated_section(study, info, resolved, _materials(study)),
-        extras_section(study, figures),
-    ]
+    if sequential:  # one section for the search instead of the chain's five, numbered in order
+        sections = [
+            material_section(study, figures, info, resolved),
+            measurement_section(study, figures, info),
+            sequential_section(study, figures, info, 3),
+            calibrated_section(study, info, resolved, _materials(study)),
+            extras_section(study, figures),
+        ]
+        for i, section in enumerate(sections, start=1):
+            section["number"] = i
+    else:
+        comparison = _comparison(study, figures, chosen_run) if study.stage_done("validation") and chosen_run else []
+        sections = [
+            material_section(study, figures, info, resolved),
+            measurement_section(study, figures, info),
+            screening_section(study, figures, info),
+            ascent_section(study, figures, info),
+            rsm_section(study, figures, info),
+            optimize_section(study, figures, info),
+            validation_section(study, figures, info, comparison),
+            calibrated_section(study, info, resolved, _materials(study)),
+            extras_section(study, figures),
+        ]
     discrepancy = discrepancy_section(study, figures, len(sections) + 1)  # only when discrepancy.json exists
     if discrepancy is not None:
         sections.append(discrepancy)

@@ -34,6 +34,8 @@ STAGES: dict[str, tuple[str, tuple[str, ...]]] = {
     "rsm": ("fit.json", ("design.csv", "fit.json", "decision.json")),
     "optimize": ("solutions.json", ("solutions.json", "decision.json")),
     "validation": ("summary.json", ("repeats.csv", "summary.json", "decision.json")),
+    # [stages] method = "sequential": this one stage instead of the five above
+    "sequential": ("result.json", ("result.json", "runs.csv", "decision.json")),
 }
 EXTRA_FOLDERS = ("breakage", "discrepancy")
 
