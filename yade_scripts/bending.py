@@ -40,6 +40,8 @@ def body():
     # 1. PARAMETERS
     run = rc.RigRun("bending")
     p = run.p
+    if p["adhesion_surface_energy_pp_j_m2"] > 0 or p["adhesion_surface_energy_pw_j_m2"] > 0:
+        rc.abort("the bending rig's bonded straw has no DMT adhesion: set adhesion_surface_energy_*_j_m2 to 0", rc.EXIT_BAD_PARAMS)
     r = p["sphere_radius_m"]
     rel, _ = pm.rod_template(p["straw_length_m"], r, p["rod_sphere_spacing"])
     n = len(rel)

@@ -63,8 +63,13 @@ def body():
 
     # 3. RIG: drum of facets (side and end walls), turned by a RotationEngine about y
     side, ends = fl.drum_facets(R, L, int(p["drum_segments"]), contact.wall_mat)
-    drum_ids = list(O.bodies.append(side)) + list(O.bodies.append(ends))
+    side_ids, end_ids = list(O.bodies.append(side)), list(O.bodies.append(ends))
+    drum_ids = side_ids + end_ids
     contact.wall_ids = drum_ids
+    if p["drum_end_walls_adhesive"] == "no":
+        # moist material stuck on the end walls would hide the bed from the camera (and the
+        # surface measurement): the end walls take no adhesion
+        contact.dry_wall_ids = set(end_ids)
     spin = RotationEngine(
         ids=drum_ids, rotationAxis=(0, 1, 0), angularVelocity=omega, rotateAroundZero=True, zeroPoint=(0, 0, 0), dead=True, label="spin"
     )

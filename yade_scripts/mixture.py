@@ -20,6 +20,11 @@ value, and a ``PyRunner`` (:meth:`MixtureContact.fix_rolling`, every
 spheres, or the sphere's radius against a wall), as ``Contact.fix_wall_rolling`` does for
 the wall pair. Its cost is a Python pass over the interactions (see ``rolling_fix_cost``
 in the result's metrics and the README).
+
+Adhesion (DMT, as in :class:`rig_common.Contact`): one surface energy for every pair of
+particles whatever their materials (``adhesion_surface_energy_pp_j_m2``: the moisture's
+liquid wets them all), Ip2's own ``gamma``; the same pass sets the walls' pull-off
+``4 pi R gamma_pw`` on every particle-wall contact.
 """
 
 import math
@@ -126,6 +131,7 @@ class MixtureContact:
             )
         )
         self.wall_ids = []
+        self.dry_wall_ids = set()  # walls without adhesion (rig_common.Contact)
         self._slot = {mid: k for k, mid in enumerate(self.particle_mats)}
         self._slot[self.wall_mat] = WALL
         # rolling coefficient by (material id, material id); material 1 with itself is Ip2's own
@@ -176,6 +182,7 @@ class MixtureContact:
         mats, radii, rolling = self._body_mat, self._body_radius, self._rolling
         own = self.particle_mats[0]
         wall = self.wall_mat
+        pull = 4.0 * math.pi * self.p["adhesion_surface_energy_pw_j_m2"]
         fixed = 0
         for i in O.interactions:
             if not i.isReal:
@@ -184,13 +191,15 @@ class MixtureContact:
             if ma == own and mb == own:
                 continue
             mu_r = rolling[(ma, mb)]
+            ph = i.phys
             if ma == wall:
                 r = radii[i.id2]
+                ph.adhesionForce = 0.0 if i.id1 in self.dry_wall_ids else pull * r
             elif mb == wall:
                 r = radii[i.id1]
+                ph.adhesionForce = 0.0 if i.id2 in self.dry_wall_ids else pull * r
             else:
                 r = 0.5 * (radii[i.id1] + radii[i.id2])
-            ph = i.phys
             ph.maxBendPl = mu_r * r
             ph.kr = 2.25 * ph.kn * mu_r**2 * r**2
             if mu_r == 0.0:
@@ -220,14 +229,16 @@ class MixtureContact:
                 continue
             ma, mb = mats[i.id1], mats[i.id2]
             if ma == self.wall_mat:
-                r = radii[i.id2]
+                r = r_eff = radii[i.id2]
             elif mb == self.wall_mat:
-                r = radii[i.id1]
+                r = r_eff = radii[i.id1]
             else:
                 r = 0.5 * (radii[i.id1] + radii[i.id2])
-            d = seen.setdefault(self.pair_name(ma, mb), {"static_friction": [], "rolling_friction": []})
+                r_eff = radii[i.id1] * radii[i.id2] / (radii[i.id1] + radii[i.id2])
+            d = seen.setdefault(self.pair_name(ma, mb), {"static_friction": [], "rolling_friction": [], "adhesion_surface_energy": []})
             d["static_friction"].append(i.phys.tangensOfFrictionAngle)
             d["rolling_friction"].append(i.phys.maxBendPl / r)
+            d["adhesion_surface_energy"].append(i.phys.adhesionForce / (4.0 * math.pi * r_eff))
         out = {}
         for pair, d in sorted(seen.items()):
             out[pair] = {"contacts": len(d["static_friction"])}

@@ -165,7 +165,7 @@ def main(body):
 
 
 # ---------------------------------------------------------------------------
-# 2. MATERIALS AND CONTACT MODEL (Hertz-Mindlin with rolling friction)
+# 2. MATERIALS AND CONTACT MODEL (Hertz-Mindlin with rolling friction and DMT adhesion)
 # ---------------------------------------------------------------------------
 def young_modulus(shear_modulus_pa, poisson_ratio):
     return 2.0 * shear_modulus_pa * (1.0 + poisson_ratio)
@@ -183,6 +183,20 @@ class Contact:
     geometry functors, and the wall pair needs its own coefficient, so a PyRunner
     (``fix_wall_rolling``) resets ``maxBendPl = mu_r,pw * R`` and the rolling stiffness
     ``kr = 2.25 kn mu_r,pw^2 R^2`` (Ai et al. 2011) on every particle-wall contact.
+
+    Adhesion (cohesion) is DMT's (``includeAdhesion=True``): a contact of effective radius
+    R* = R1 R2 / (R1 + R2) is pulled together by ``adhesionForce = 4 pi R* gamma`` as long
+    as the particles overlap (2 pi R gamma for two spheres of radius R; it is gone once
+    they separate). This is the model of moisture's liquid bridges: a bridge of surface
+    tension gamma (0.072 J/m2 for water) and contact angle 0 pulls two touching spheres
+    with about 2 pi R gamma, and a sphere against a wall with 4 pi R gamma (../shared/
+    YADE_NOTES.md); unlike a bridge, DMT does not act across a gap. Ip2 takes one scalar
+    ``gamma`` (no MatchMaker): it is ``adhesion_surface_energy_pp_j_m2``, and the same pass
+    as the rolling fix sets ``adhesionForce = 4 pi R gamma_pw`` on every particle-wall
+    contact (R the sphere's radius: a sphere against a plane), 0 on the walls listed in
+    ``dry_wall_ids`` (a rig's non-adhesive walls). The Mohr-Coulomb limit
+    becomes ``mu (Fn + adhesionForce)`` (Thornton 1991). With both energies 0 the law is
+    bit for bit the law without adhesion (its branches reduce to the same arithmetic).
     """
 
     def __init__(self, p):
@@ -207,6 +221,7 @@ class Contact:
             )
         )
         self.wall_ids = []
+        self.dry_wall_ids = set()  # walls without adhesion (see the class doc)
 
     def _pairs(self, key):
         pm, wm = self.particle_mat, self.wall_mat
@@ -232,17 +247,20 @@ class Contact:
             frictAngle=MatchMaker(matches=fr),
             krot=self.rolling_stiffness_pp(ref_radius_m),
             eta=self.p["rolling_friction_pp"],
+            gamma=self.p["adhesion_surface_energy_pp_j_m2"],
         )
         return InteractionLoop(
             [Ig2_Sphere_Sphere_ScGeom(), Ig2_Facet_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom()],
             [ip2],
-            [Law2_ScGeom_MindlinPhys_Mindlin(includeMoment=True, label="law")],
+            [Law2_ScGeom_MindlinPhys_Mindlin(includeMoment=True, includeAdhesion=True, label="law")],
         )
 
     def fix_wall_rolling(self):
-        """Give every particle-wall contact its own rolling coefficient (see class doc)."""
+        """Give every particle-wall contact its own rolling coefficient and adhesion (see class doc)."""
         mu_r = self.p["rolling_friction_pw"]
+        wet = 4.0 * math.pi * self.p["adhesion_surface_energy_pw_j_m2"]
         for wid in self.wall_ids:
+            pull = 0.0 if wid in self.dry_wall_ids else wet
             for i in O.interactions.withBody(wid):
                 if not i.isReal:
                     continue
@@ -250,6 +268,7 @@ class Contact:
                 r = O.bodies[other].shape.radius
                 i.phys.maxBendPl = mu_r * r
                 i.phys.kr = 2.25 * i.phys.kn * mu_r**2 * r**2
+                i.phys.adhesionForce = pull * r
                 if mu_r == 0.0:
                     # YADE caps the moment only when maxBendPl * Fn > 0: clear what the
                     # first steps (with the particle-particle spring) accumulated
@@ -259,21 +278,26 @@ class Contact:
         """Coefficients the live contacts really carry, per pair (a check of the matchmaking).
 
         Friction is each contact's tan(friction angle); rolling is maxBendPl over the
-        particle radius (the mean radius for particle-particle pairs).
+        particle radius (the mean radius for particle-particle pairs); adhesion is the
+        surface energy adhesionForce / (4 pi R*) (R* = R1 R2 / (R1 + R2), a wall's R* the
+        sphere's radius).
         """
         self.fix_wall_rolling()  # contacts younger than the fix period still carry the pp spring
-        seen = {"pp": {"static_friction": [], "rolling_friction": []}, "pw": {"static_friction": [], "rolling_friction": []}}
+        keys = ("static_friction", "rolling_friction", "adhesion_surface_energy")
+        seen = {pair: {key: [] for key in keys} for pair in ("pp", "pw")}
         walls = set(self.wall_ids)
         for i in O.interactions:
             if not i.isReal:
                 continue
             pair = "pw" if (i.id1 in walls or i.id2 in walls) else "pp"
             if pair == "pw":
-                r = O.bodies[i.id2 if i.id1 in walls else i.id1].shape.radius
+                r = r_eff = O.bodies[i.id2 if i.id1 in walls else i.id1].shape.radius
             else:
-                r = 0.5 * (O.bodies[i.id1].shape.radius + O.bodies[i.id2].shape.radius)
+                r1, r2 = O.bodies[i.id1].shape.radius, O.bodies[i.id2].shape.radius
+                r, r_eff = 0.5 * (r1 + r2), r1 * r2 / (r1 + r2)
             seen[pair]["static_friction"].append(i.phys.tangensOfFrictionAngle)
             seen[pair]["rolling_friction"].append(i.phys.maxBendPl / r)
+            seen[pair]["adhesion_surface_energy"].append(i.phys.adhesionForce / (4.0 * math.pi * r_eff))
         out = {}
         for pair, d in seen.items():
             out[pair] = {"contacts": len(d["static_friction"])}

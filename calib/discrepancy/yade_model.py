@@ -1,0 +1,212 @@
+"""The YADE rigs behind the :class:`~calib.discrepancy.model.ConditionModel` interface.
+
+:class:`YadeConditionModel` turns each :class:`~calib.discrepancy.model.Request` into the
+fully resolved params of one rig run, in this order (later wins):
+
+1. the rig's declared defaults, the case's material file and fidelity preset
+   (:func:`calib.sim.params.resolve_params`);
+2. the case's fixed rig parameters of that rig (``[rigs.<rig>]`` of ``case.toml``);
+3. the condition variables that are keys of the rig (``drum_speed_rpm``); the others
+   (``moisture_pct``) reach the rig only through effects;
+4. the request's base values and effect overrides
+   (:func:`calib.discrepancy.effects.request_rig_overrides`: tied pairs expanded, then each
+   switched-on effect's ``rig_overrides(values, condition)``);
+5. the request's seed.
+
+Each run goes through :func:`calib.sim.runner.run_rig` into ``<run_dir>/<rig>/<run id>``
+(the content hash of its params), so a request asked again, by this or a later workflow,
+costs nothing. The runs of a batch that are not done yet execute in parallel, one
+single-thread YADE process per worker (``workers`` threads, each waiting on its YADE
+process and then reading the run's figures: no process pool, so a script needs no
+``if __name__ == "__main__"`` guard). On Ctrl-C the runs not started are cancelled; the
+YADE processes already running finish and write their results, which the next call reuses. A run that fails (crash, divergence, a pile that
+cannot be measured) is tried once more with a derived seed, as the campaign executor does;
+if that fails too, :meth:`evaluate` raises :class:`~calib.discrepancy.model.DiscrepancyError`
+naming the condition, the run directory and the error.
+
+Observables: ``repose_angle_deg`` of ``cylinder_lift`` (the silhouette angle the rig reports)
+and ``dynamic_angle_deg`` of ``drum`` (the mean over its snapshots); see
+:mod:`calib.sim.analysis`.
+
+>>> from calib.discrepancy.model import Condition, Request
+>>> model = YadeConditionModel(material=None, fidelity="quick", run_dir="runs/x",
+...                            rigs={"drum": {"drum_diameter_m": 0.06}})
+>>> c = Condition("drum_r30", "drum", {"drum_speed_rpm": 30.0, "moisture_pct": 10.0})
+>>> p = model.run_params(Request({"static_friction": 0.4}, c, seed=3))
+>>> p["drum_diameter_m"], p["drum_speed_rpm"], p["static_friction_pw"], p["seed"]
+(0.06, 30.0, 0.4, 3)
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from calib.discrepancy.effects import EFFECTS, Effect, request_rig_overrides
+from calib.discrepancy.model import DiscrepancyError, Request
+from calib.errors import CalibError
+
+__all__ = ["RIG_OBSERVABLES", "YadeConditionModel", "model_from_case", "retry_seed"]
+
+#: the observable each rig gives the workflow (its headline figure in calib.sim.analysis)
+RIG_OBSERVABLES: dict[str, str] = {"cylinder_lift": "repose_angle_deg", "drum": "dynamic_angle_deg"}
+
+
+def retry_seed(seed: int, attempt: int) -> int:
+    """The seed of a retry (attempt 0 is the request's own seed); 31 bits, stable across versions."""
+    if attempt == 0:
+        return int(seed)
+    text = json.dumps({"seed": int(seed), "attempt": int(attempt)}, sort_keys=True)
+    return int(hashlib.sha256(text.encode()).hexdigest()[:8], 16) % 2**31
+
+
+@dataclass(frozen=True)
+class _Job:
+    rig: str
+    params: dict[str, Any]
+    run_dir: str
+    observable: str
+    timeout_s: float
+
+
+def _run_job(job: _Job) -> dict[str, Any]:
+    """Run (or reuse) one rig run and read its observable; never raises a calib error."""
+    from calib.sim.analysis import rig_figures
+    from calib.sim.runner import run_rig
+
+    try:
+        run = run_rig(job.rig, job.params, job.run_dir, timeout_s=job.timeout_s)
+        value = rig_figures(job.rig, run).get(job.observable)
+    except CalibError as exc:
+        return {"ok": False, "error": f"{type(exc).__name__}: {exc}", "wall_s": None}
+    if value is None or isinstance(value, bool) or not math.isfinite(float(value)):
+        return {"ok": False, "error": f"the run gave no finite {job.observable} (got {value!r})", "wall_s": run.result.get("wall_s")}
+    return {"ok": True, "value": float(value), "wall_s": run.result.get("wall_s"), "reused": run.reused}
+
+
+class YadeConditionModel:
+    """Conditions simulated by the YADE rigs (see the module docstring)."""
+
+    observables: tuple[str, ...] = tuple(RIG_OBSERVABLES.values())
+
+    def __init__(self, material: str | Path | None, fidelity: str, run_dir: str | Path, *,
+                 rigs: Mapping[str, Mapping[str, Any]] | None = None, workers: int = 0,
+                 timeout_s: float = 3600.0, retries: int = 1, library: Mapping[str, Effect] = EFFECTS) -> None:
+        from calib.sim.materials import load_material
+
+        self.material = load_material(material) if material else None
+        self.fidelity = fidelity
+        self.run_dir = Path(run_dir)
+        self.rigs = {str(k): dict(v) for k, v in (rigs or {}).items()}
+        self.workers = int(workers) if workers and workers > 0 else max(1, len(os.sched_getaffinity(0)))
+        self.timeout_s = float(timeout_s)
+        self.retries = int(retries)
+        self.library = library
+        self.runs_started = 0   # YADE runs this model started (not reused)
+        self.wall_s = 0.0       # their summed wall time
+
+    # -- one request -> one rig run ------------------------------------------------------------
+    def run_params(self, request: Request, attempt: int = 0) -> dict[str, Any]:
+        """The fully resolved params of the run answering ``request`` (pure; see the module docstring)."""
+        from calib.sim.params import resolve_params
+        from calib.sim.schema import rig_specs
+
+        rig = request.condition.rig
+        if rig not in RIG_OBSERVABLES:
+            raise DiscrepancyError(f"condition {request.condition.id}: rig {rig!r} has no observable for the "
+                                   f"discrepancy workflow (the YADE model runs {', '.join(RIG_OBSERVABLES)})")
+        specs = rig_specs(rig)
+        others = {k for r in self.rigs if r != rig and r in RIG_OBSERVABLES for k in rig_specs(r)}
+        overrides: dict[str, Any] = dict(self.rigs.get(rig, {}))
+        overrides.update({k: v for k, v in request.condition.variables.items() if k in specs})
+        for key, value in request_rig_overrides(request, self.library).items():
+            if key in specs:
+                overrides[key] = value
+            elif key not in others:
+                raise DiscrepancyError(f"condition {request.condition.id}: {key!r} is a parameter of no rig of "
+                                       f"the case (rig {rig!r} does not take it)")
+        try:
+            return resolve_params(rig, material=self.material, fidelity=self.fidelity, overrides=overrides,
+                                  seed=retry_seed(request.seed, attempt))
+        except CalibError as exc:
+            raise DiscrepancyError(f"condition {request.condition.id} ({rig}): {exc}") from None
+
+    def run_directory(self, rig: str, params: Mapping[str, Any]) -> Path:
+        from calib.sim.runner import run_id
+
+        return self.run_dir / rig / run_id(rig, dict(params))
+
+    # -- a batch ----------------------------------------------------------------------------------
+    def evaluate(self, requests: Sequence[Request]) -> list[dict[str, float]]:
+        """One ``{observable: value}`` per request, the runs not yet done executed in parallel."""
+        results: list[dict[str, float] | None] = [None] * len(requests)
+        errors: dict[int, str] = {}
+        pending = list(range(len(requests)))
+        for attempt in range(self.retries + 1):
+            if not pending:
+                break
+            jobs = {}
+            for i in pending:
+                params = self.run_params(requests[i], attempt)
+                rig = requests[i].condition.rig
+                jobs[i] = _Job(rig, params, str(self.run_directory(rig, params)), RIG_OBSERVABLES[rig], self.timeout_s)
+            outcomes = self._execute(jobs)
+            pending = []
+            for i, out in outcomes.items():
+                if out["ok"]:
+                    results[i] = {jobs[i].observable: out["value"]}
+                else:
+                    errors[i] = f"{out['error']} (run {jobs[i].run_dir})"
+                    pending.append(i)
+        if pending:
+            i = pending[0]
+            c = requests[i].condition
+            raise DiscrepancyError(f"{len(pending)} of {len(requests)} YADE runs failed on every attempt; first: "
+                                   f"condition {c.id} ({c.rig}), seed {requests[i].seed}: {errors[i]}")
+        return results  # type: ignore[return-value]
+
+    def _execute(self, jobs: Mapping[int, _Job]) -> dict[int, dict[str, Any]]:
+        from calib.sim.runner import load_result
+
+        outcomes: dict[int, dict[str, Any]] = {}
+        todo: dict[str, list[int]] = {}   # one run per run directory (duplicate requests share it)
+        for i, job in jobs.items():
+            if load_result(Path(job.run_dir), job.rig, job.params) is not None:
+                outcomes[i] = _run_job(job)   # reused: analysis only
+            else:
+                todo.setdefault(job.run_dir, []).append(i)
+        if not todo:
+            return outcomes
+        first = {run_dir: jobs[ids[0]] for run_dir, ids in todo.items()}
+        if self.workers == 1 or len(first) == 1:
+            done = {run_dir: _run_job(job) for run_dir, job in first.items()}
+        else:
+            pool = ThreadPoolExecutor(min(self.workers, len(first)), thread_name_prefix="yade-run")
+            try:
+                futures = {run_dir: pool.submit(_run_job, job) for run_dir, job in first.items()}
+                done = {run_dir: future.result() for run_dir, future in futures.items()}
+            except BaseException:
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
+            pool.shutdown()
+        for run_dir, out in done.items():
+            self.runs_started += 1
+            self.wall_s += float(out.get("wall_s") or 0.0)
+            for i in todo[run_dir]:
+                outcomes[i] = out
+        return outcomes
+
+
+def model_from_case(case, run_dir: str | Path) -> YadeConditionModel:
+    """The YADE model of a case (``[model]`` material, fidelity, workers, timeout; ``[rigs.*]``)."""
+    if not case.model.material:
+        raise DiscrepancyError("[model] material: the YADE back end needs a material file")
+    return YadeConditionModel(case.model.material, case.model.fidelity, run_dir, rigs=case.rigs,
+                              workers=case.model.workers, timeout_s=case.model.timeout_s)

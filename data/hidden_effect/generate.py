@@ -1,0 +1,305 @@
+"""Generate "measured" data in which an effect the base model lacks is hidden (issue 9).
+
+    .venv/bin/python data/hidden_effect/generate.py                 # every case, 2 workers
+    .venv/bin/python data/hidden_effect/generate.py --cases cohesion,control --workers 2
+
+Each case is simulated with YADE (``yade -n -x``, one single-thread process per run, through
+:class:`calib.discrepancy.yade_model.YadeConditionModel`, so the runs are exactly what the
+workflow's base model runs, plus the hidden effect). A case directory gets:
+
+- ``measured.csv``: ``condition, rig, <condition variables>, observable, replicate, value``,
+  one row per replicate: the simulated value of one seed plus Gaussian measurement noise;
+- ``case.toml``: the BASE model (material, fidelity, fixed rig parameters, base factors with
+  ranges, held-out conditions); it names no effect;
+- ``truth.json``: the hidden effect and its values, the true base values, seeds and noise
+  (for tests and the README only: the workflow never reads it);
+- ``simulated.csv``: the noise-free value of every run with its seed, run id and wall time.
+
+The runs are stored under ``--runs`` (default ``runs/hidden_effect/``, git-ignored); run again,
+the generator reuses them (content-hash run ids) and rewrites the same files.
+
+Cases (truth.json has the numbers):
+
+- ``cohesion``: moisture-dependent liquid-bridge cohesion: DMT adhesion surface energy
+  (particle-particle and particle-wall) = k * moisture_pct, at moisture 0, 5, 10, 15, 20 %,
+  in a cylinder lift and a rotating drum, soil aggregates (pairs of 4 mm spheres);
+- ``control``: the base model itself at the same conditions (no effect missing);
+- ``elongation``: rods of three touching spheres measured against a base model of single
+  spheres of the same sphere radius, in a cylinder lift and the drum at 20, 30 and 45 rpm
+  (the lift's condition variable ``drum_speed_rpm`` is 0: it does not turn).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+sys.path.insert(0, str(ROOT))
+
+from calib.discrepancy.model import Condition, Request  # noqa: E402
+from calib.discrepancy.yade_model import RIG_OBSERVABLES, YadeConditionModel  # noqa: E402
+
+SCHEMA_VERSION = 1
+
+# small, cheap rigs (figures: data/hidden_effect/README.md)
+LIFT = {
+    "particle_count": 400,
+    "cylinder_radius_m": 0.015,
+    "lift_speed_m_s": 0.1,
+    "stiffness_scale": 0.01,
+    "timestep_fraction": 0.6,
+    "max_sim_time_s": 2.0,
+}
+DRUM = {
+    "drum_diameter_m": 0.06,
+    "drum_length_m": 0.02,
+    "drum_speed_rpm": 30.0,
+    "startup_revolutions": 0.25,
+    "measure_revolutions": 1.0,
+    "snapshots_per_revolution": 12,
+    "coarse_grain_factor": 1.0,
+    "stiffness_scale": 0.01,
+    "timestep_fraction": 0.6,
+    "fill_round_time_s": 0.25,
+}
+MOISTURE = (0.0, 5.0, 10.0, 15.0, 20.0)
+
+
+@dataclass(frozen=True)
+class CaseSpec:
+    """One case: the base model, its true values, the hidden effect, the conditions."""
+
+    name: str
+    description: str
+    material: str                                   # file name in data/materials/
+    rigs: dict[str, dict[str, Any]]
+    fixed: dict[str, float]
+    factors: dict[str, tuple[float, float]]
+    true_base: dict[str, float]
+    conditions: tuple[Condition, ...]
+    variables: tuple[str, ...]
+    held_out: tuple[str, ...]
+    hidden: dict[str, Any] | None                   # for truth.json
+    truth_rigs: dict[str, dict[str, Any]] = field(default_factory=dict)   # constant rig keys of the effect
+    truth_params: Callable[[Condition], dict[str, float]] = lambda c: {}  # condition-dependent rig keys
+    replicates: int = 3
+    noise_sd: float = 1.0
+    seed: int = 0
+    fidelity: str = "quick"
+
+
+def _moisture_conditions() -> tuple[Condition, ...]:
+    out = []
+    for rig, tag in (("cylinder_lift", "lift"), ("drum", "drum")):
+        for m in MOISTURE:
+            out.append(Condition(f"{tag}_m{m:g}", rig, {"moisture_pct": m}))
+    return tuple(out)
+
+
+#: the hidden cohesion: DMT surface energy per percent moisture (J/m2 per %)
+COHESION_K = 0.0022
+FACTORS = {"static_friction": (0.2, 1.0), "rolling_friction": (0.0, 0.3)}
+TRUE_BASE = {"static_friction": 0.6, "rolling_friction": 0.1}
+FIXED = {"restitution": 0.4, "sphere_radius_m": 0.002}
+
+
+def _cohesion(condition: Condition) -> dict[str, float]:
+    energy = COHESION_K * condition.variables["moisture_pct"]
+    return {"adhesion_surface_energy_pp_j_m2": energy, "adhesion_surface_energy_pw_j_m2": energy}
+
+
+CASES = {
+    "cohesion": CaseSpec(
+        name="cohesion",
+        description="Moist sandy-loam aggregates in a cylinder lift and a rotating drum at five moisture contents; "
+                    "the base model has no cohesion.",
+        material="sandy_loam_aggregates.toml",
+        rigs={"cylinder_lift": LIFT, "drum": DRUM}, fixed=FIXED, factors=FACTORS, true_base=TRUE_BASE,
+        conditions=_moisture_conditions(), variables=("moisture_pct",), held_out=("lift_m15", "drum_m15"),
+        hidden={"effect": "liquid_bridge_cohesion",
+                "meaning": "DMT adhesion (liquid bridges) between particles and with the walls, surface energy "
+                           "proportional to the moisture content",
+                "parameters": {"surface_energy_per_moisture_j_m2_pct": COHESION_K},
+                "rig_keys": "adhesion_surface_energy_pp_j_m2 = adhesion_surface_energy_pw_j_m2 = k * moisture_pct"},
+        truth_params=_cohesion, seed=1000,
+    ),
+    "control": CaseSpec(
+        name="control",
+        description="The same aggregates, rigs and moisture contents as the cohesion case, measured on the base "
+                    "model itself (nothing missing).",
+        material="sandy_loam_aggregates.toml",
+        rigs={"cylinder_lift": LIFT, "drum": DRUM}, fixed=FIXED, factors=FACTORS, true_base=TRUE_BASE,
+        conditions=_moisture_conditions(), variables=("moisture_pct",), held_out=("lift_m15", "drum_m15"),
+        hidden=None, seed=2000,
+    ),
+    "elongation": CaseSpec(
+        name="elongation",
+        description="Elongated soil-residue particles in a cylinder lift and a drum at three speeds, against a base "
+                    "model of single spheres of the same sphere radius.",
+        material="sandy_loam_spheres.toml",
+        # 500 particles: 400 single spheres of this size spread into a layer (2.9 deg, flank R2 0.64)
+        rigs={"cylinder_lift": {**LIFT, "particle_count": 500}, "drum": DRUM}, fixed=FIXED, factors=FACTORS,
+        true_base=TRUE_BASE,
+        conditions=(Condition("lift", "cylinder_lift", {"drum_speed_rpm": 0.0}),
+                    Condition("drum_r20", "drum", {"drum_speed_rpm": 20.0}),
+                    Condition("drum_r30", "drum", {"drum_speed_rpm": 30.0}),
+                    Condition("drum_r45", "drum", {"drum_speed_rpm": 45.0})),
+        variables=("drum_speed_rpm",), held_out=("drum_r30",),
+        hidden={"effect": "particle_elongation",
+                "meaning": "rigid rods of three touching spheres (aspect ratio 3) instead of single spheres",
+                "parameters": {"aspect_ratio": 3.0},
+                "rig_keys": "shape = rod, rod_lengths_m = [3 * 2 * sphere_radius_m], rod_sphere_spacing = 2"},
+        truth_rigs={"shape": "rod", "rod_lengths_m": [0.012], "rod_length_mass_fractions": [1.0], "rod_sphere_spacing": 2.0},
+        seed=3000,
+    ),
+}
+
+
+def replicate_seed(spec: CaseSpec, index: int, replicate: int) -> int:
+    """Seed of one measured replicate: distinct from the workflow's simulation seeds (case seed + i)."""
+    return spec.seed + 100 * (index + 1) + replicate
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    return repr(float(value)) if isinstance(value, float) else str(value)
+
+
+def case_toml(spec: CaseSpec) -> str:
+    """The BASE model's case file (names no effect)."""
+    lines = [
+        f"# {spec.description}",
+        "# Written by data/hidden_effect/generate.py; the data were simulated with YADE (README.md).",
+        f"schema_version = {SCHEMA_VERSION}", "",
+        "[case]", f"name = {json.dumps(spec.name)}", f"description = {json.dumps(spec.description)}", "seed = 0", "",
+        "[model]", 'backend = "yade"', f"material = {json.dumps('../../materials/' + spec.material)}",
+        f"fidelity = {json.dumps(spec.fidelity)}", "seeds = 2", "timeout_s = 600.0", "workers = 0", "",
+        "[model.fixed]",
+    ]
+    lines += [f"{k} = {_toml_value(v)}" for k, v in spec.fixed.items()]
+    for rig, keys in spec.rigs.items():
+        lines += ["", f"[rigs.{rig}]"] + [f"{k} = {_toml_value(v)}" for k, v in keys.items()]
+    for name, (low, high) in spec.factors.items():
+        lines += ["", f"[factors.{name}]", f"low = {low!r}", f"high = {high!r}"]
+    lines += ["", "[conditions]", f"variables = {_toml_value(list(spec.variables))}",
+              f"held_out = {_toml_value(list(spec.held_out))}", ""]
+    return "\n".join(lines)
+
+
+def simulate_case(spec: CaseSpec, runs_dir: Path, workers: int) -> list[dict[str, Any]]:
+    """Run every replicate of every condition (the truth); one row per run."""
+    rigs = {rig: {**keys, **spec.truth_rigs} for rig, keys in spec.rigs.items()}
+    model = YadeConditionModel(ROOT / "data" / "materials" / spec.material, spec.fidelity, runs_dir / spec.name,
+                               rigs=rigs, workers=workers, timeout_s=600.0, library={})
+    requests, keys = [], []
+    for index, condition in enumerate(spec.conditions):
+        params = {**spec.fixed, **spec.true_base, **spec.truth_params(condition)}
+        for replicate in range(spec.replicates):
+            requests.append(Request(params, condition, replicate_seed(spec, index, replicate)))
+            keys.append((condition, replicate))
+    clock = time.perf_counter()
+    values = model.evaluate(requests)
+    elapsed = time.perf_counter() - clock
+    rows = []
+    for request, (condition, replicate), value in zip(requests, keys, values, strict=True):
+        params = model.run_params(request)
+        run_dir = model.run_directory(condition.rig, params)
+        result = json.loads((run_dir / "result.json").read_text())
+        observable = RIG_OBSERVABLES[condition.rig]
+        rows.append({"condition": condition.id, "rig": condition.rig, **condition.variables, "observable": observable,
+                     "replicate": replicate, "seed": request.seed, "simulated": value[observable],
+                     "run_id": run_dir.name, "steps": result["steps"], "wall_s": result["wall_s"],
+                     "particles": result.get("particles"), "spheres": result.get("spheres")})
+    print(f"{spec.name}: {len(rows)} runs ({model.runs_started} started, {model.wall_s:.0f} s of YADE wall time), "
+          f"{elapsed:.0f} s elapsed with {workers} workers", flush=True)
+    return rows
+
+
+def _write_csv(path: Path, rows: list[dict[str, Any]], columns: list[str]) -> None:
+    with path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore", lineterminator="\n")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
+
+
+def write_case(spec: CaseSpec, rows: list[dict[str, Any]]) -> None:
+    folder = HERE / spec.name
+    folder.mkdir(exist_ok=True)
+    rng = np.random.default_rng(spec.seed)
+    measured = [{**row, "value": row["simulated"] + spec.noise_sd * rng.standard_normal()} for row in rows]
+    base = ["condition", "rig", *spec.variables, "observable", "replicate"]
+    _write_csv(folder / "measured.csv", measured, [*base, "value"])
+    _write_csv(folder / "simulated.csv", rows, [*base, "seed", "simulated", "run_id", "steps", "wall_s", "particles", "spheres"])
+    (folder / "case.toml").write_text(case_toml(spec))
+
+
+def summary(names: list[str]) -> None:
+    """Print, from the committed files (no YADE), each case's runs: values per condition, wall times."""
+    import pandas as pd
+
+    for name in names:
+        folder = HERE / name
+        runs = pd.read_csv(folder / "simulated.csv")
+        measured = pd.read_csv(folder / "measured.csv")
+        truth = json.loads((folder / "truth.json").read_text())
+        print(f"== {name}: hidden effect {truth['hidden_effect'] and truth['hidden_effect']['effect']}, "
+              f"{truth['runs']} runs, {truth['yade_wall_s']:.0f} s of YADE wall time, generated in {truth['elapsed_s']:.0f} s")
+        table = runs.groupby(["condition", "rig", "observable"], sort=False).agg(
+            simulated_mean=("simulated", "mean"), simulated_sd=("simulated", "std"), wall_s_mean=("wall_s", "mean"),
+            spheres=("spheres", "mean"))
+        table["measured_mean"] = measured.groupby("condition", sort=False)["value"].mean()
+        print(table.round(2).to_string())
+        print(runs.groupby("rig")["wall_s"].describe()[["count", "mean", "min", "max"]].round(1).to_string())
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--cases", default=",".join(CASES), help="comma-separated cases (default: all)")
+    parser.add_argument("--workers", type=int, default=2, help="parallel YADE runs (default 2)")
+    parser.add_argument("--runs", default=str(ROOT / "runs" / "hidden_effect"), help="run cache (git-ignored)")
+    parser.add_argument("--summary", action="store_true", help="print the committed cases' figures (no YADE) and stop")
+    args = parser.parse_args(argv)
+    if args.summary:
+        summary(args.cases.split(","))
+        return 0
+    for name in args.cases.split(","):
+        spec = CASES[name]
+        clock = time.perf_counter()
+        rows = simulate_case(spec, Path(args.runs), args.workers)
+        write_case(spec, rows)
+        truth = {
+            "schema_version": SCHEMA_VERSION, "case": spec.name, "hidden_effect": spec.hidden,
+            "true_base": {**spec.fixed, **spec.true_base}, "noise_sd": spec.noise_sd,
+            "noise": "Gaussian, added to each replicate's simulated value (numpy default_rng(case seed))",
+            "replicates": spec.replicates, "case_seed": spec.seed,
+            "replicate_seeds": sorted({int(r["seed"]) for r in rows}),
+            "runs": len(rows), "yade_wall_s": round(sum(float(r["wall_s"]) for r in rows), 1),
+            "elapsed_s": round(time.perf_counter() - clock, 1), "yade_version": _yade_version(Path(args.runs) / spec.name),
+        }
+        (HERE / spec.name / "truth.json").write_text(json.dumps(truth, indent=1, sort_keys=True) + "\n")
+    return 0
+
+
+def _yade_version(runs: Path) -> str:
+    for path in sorted(runs.glob("*/*/result.json")):
+        return json.loads(path.read_text()).get("yade_version", "")
+    return ""
+
+
+if __name__ == "__main__":
+    sys.exit(main())
