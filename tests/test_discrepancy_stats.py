@@ -156,3 +156,21 @@ def test_case_file_rejects_unknown_keys(tmp_path):
     (tmp_path / "case.toml").write_text('[case]\nname = "x"\n[factors.static_friction]\nlow = 0.9\nhigh = 0.1\n')
     with pytest.raises(DiscrepancyError, match=r"\[factors.static_friction\]: need finite low < high"):
         load_case(tmp_path)
+
+
+def test_one_seed_per_point_counts_the_simulation_scatter():
+    """With one seed the simulation's scatter is the measurement's pooled replicate sd, not zero:
+    otherwise one seed's noise would count as discrepancy (false discoveries on a control)."""
+    from calib.discrepancy.calibrate import residual_sigma
+    from calib.discrepancy.evaluate import Prediction
+
+    rows = [{"condition": f"c{c}", "rig": "cylinder_lift", "moisture_pct": float(c), "observable": "repose_angle_deg",
+             "replicate": r, "value": 20.0 + c + (r - 1) * 2.0} for c in range(3) for r in range(3)]
+    measured = measured_from_frame(pd.DataFrame(rows), ["moisture_pct"])
+    pairs = measured.pairs()
+    sd = measured.pooled_sd["repose_angle_deg"]
+    one = Prediction({}, {p: 20.0 for p in pairs}, {p: 0.0 for p in pairs}, 1)
+    sigma = residual_sigma(measured, one, pairs)
+    assert np.allclose(sigma, np.hypot(sd / np.sqrt(3), sd))
+    two = Prediction({}, {p: 20.0 for p in pairs}, {p: 0.5 for p in pairs}, 2)
+    assert np.allclose(residual_sigma(measured, two, pairs), np.hypot(sd / np.sqrt(3), 0.5))

@@ -60,9 +60,17 @@ class Calibration:
 
 def residual_sigma(measured: MeasuredData, prediction: Prediction, pairs: Sequence[tuple[str, str]]) -> np.ndarray:
     """Uncertainty of each residual: measured standard error (pooled replicate sd / sqrt(n)) and the
-    simulation's standard error of its seed mean (pooled over the conditions of each observable)."""
+    simulation's standard error of its seed mean (pooled over the conditions of each observable).
+
+    With one seed per point the simulation's scatter cannot be estimated from the runs; it is
+    then taken as the measurement's pooled replicate sd (one DEM run of a small pile is about as
+    scattered as one test of it), never as zero, which would count every seed's noise as
+    discrepancy."""
     pooled_sim = {}
     for observable in {o for _, o in pairs}:
+        if prediction.seeds < 2:
+            pooled_sim[observable] = float(measured.pooled_sd[observable])
+            continue
         errors = [prediction.standard_error[p] for p in pairs if p[1] == observable]
         pooled_sim[observable] = float(np.sqrt(np.mean(np.square(errors)))) if errors else 0.0
     return np.array([np.hypot(measured.standard_error(c, o), pooled_sim[o]) for c, o in pairs])

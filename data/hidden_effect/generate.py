@@ -187,7 +187,9 @@ def case_toml(spec: CaseSpec) -> str:
         f"schema_version = {SCHEMA_VERSION}", "",
         "[case]", f"name = {json.dumps(spec.name)}", f"description = {json.dumps(spec.description)}", "seed = 0", "",
         "[model]", 'backend = "yade"', f"material = {json.dumps('../../materials/' + spec.material)}",
-        f"fidelity = {json.dumps(spec.fidelity)}", "seeds = 2", "timeout_s = 600.0", "workers = 0", "",
+        f"fidelity = {json.dumps(spec.fidelity)}",
+        "seeds = 1             # one DEM run per point (its scatter is taken from the replicates: calib/discrepancy/calibrate.py)",
+        "timeout_s = 600.0", "workers = 0", "",
         "[model.fixed]",
     ]
     lines += [f"{k} = {_toml_value(v)}" for k, v in spec.fixed.items()]
@@ -196,7 +198,8 @@ def case_toml(spec: CaseSpec) -> str:
     for name, (low, high) in spec.factors.items():
         lines += ["", f"[factors.{name}]", f"low = {low!r}", f"high = {high!r}"]
     lines += ["", "[conditions]", f"variables = {_toml_value(list(spec.variables))}",
-              f"held_out = {_toml_value(list(spec.held_out))}", ""]
+              f"held_out = {_toml_value(list(spec.held_out))}", "",
+              "[discrepancy]", "max_iterations = 2    # Gauss-Newton steps per calibration (each one batch of DEM runs)", ""]
     return "\n".join(lines)
 
 
