@@ -89,7 +89,7 @@ def test_condition_model_resolves_rig_params_in_order():
         model.run_params(Request({"no_such_key": 1.0}, c, seed=5))
 
 
-@pytest.mark.parametrize("case", ["cohesion", "control", "elongation"])
+@pytest.mark.parametrize("case", ["cohesion", "cohesion_weak", "control", "elongation"])
 def test_hidden_effect_case_files_load_and_match(case):
     """Each generated case loads (case.toml, measured.csv with replicates), its held-out conditions exist, and
     truth.json names the hidden effect (none for the control)."""

@@ -193,10 +193,16 @@ class Case:
         return str(doc.get("shape", {}).get("kind", "sphere"))
 
     def model_hash(self) -> str:
-        """SHA-256 of what a simulated value depends on (the model, not the data or options)."""
+        """SHA-256 of what one simulated value depends on (the model, not the data or options).
+
+        Not the number of seeds (each request carries its own seed) nor where the material file
+        lies (its name and content count): a cache made on one machine serves a clone elsewhere.
+        """
         data = self.to_dict()
-        key = {"model": {k: v for k, v in data["model"].items() if k not in ("workers", "timeout_s")},
-               "rigs": data["rigs"]}
+        model = {k: v for k, v in data["model"].items() if k not in ("workers", "timeout_s", "seeds", "material")}
+        key = {"model": model, "rigs": data["rigs"]}
+        if self.model.material:
+            key["material"] = Path(self.model.material).name
         if self.model.material and Path(self.model.material).is_file():
             key["material_sha256"] = hashlib.sha256(Path(self.model.material).read_bytes()).hexdigest()
         return hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()

@@ -94,6 +94,7 @@ class CaseSpec:
     truth_rigs: dict[str, dict[str, Any]] = field(default_factory=dict)   # constant rig keys of the effect
     truth_params: Callable[[Condition], dict[str, float]] = lambda c: {}  # condition-dependent rig keys
     replicates: int = 3
+    model_seeds: int = 1                            # the workflow's DEM runs per point ([model] seeds)
     noise_sd: float = 1.0
     seed: int = 0
     fidelity: str = "quick"
@@ -107,33 +108,46 @@ def _moisture_conditions() -> tuple[Condition, ...]:
     return tuple(out)
 
 
-#: the hidden cohesion: DMT surface energy per percent moisture (J/m2 per %)
-COHESION_K = 0.0022
+#: the hidden cohesion: DMT surface energy per percent moisture (J/m2 per %): 0.056 J/m2 at 20 %.
+#: The weaker 0.0022 (case cohesion_weak) raised the lift angle by ~8 deg over 0-20 % against a
+#: residual sd of 2.8 deg: the workflow ranked cohesion first but could not name it at
+#: alpha = 0.01 (p = 0.054 after Holm's correction), which is the right answer for that data.
+COHESION_K = 0.0028
+COHESION_K_WEAK = 0.0022
 FACTORS = {"static_friction": (0.2, 1.0), "rolling_friction": (0.0, 0.3)}
 TRUE_BASE = {"static_friction": 0.6, "rolling_friction": 0.1}
 FIXED = {"restitution": 0.4, "sphere_radius_m": 0.002}
 
 
-def _cohesion(condition: Condition) -> dict[str, float]:
-    energy = COHESION_K * condition.variables["moisture_pct"]
-    return {"adhesion_surface_energy_pp_j_m2": energy, "adhesion_surface_energy_pw_j_m2": energy}
+def _cohesion_with(k: float) -> Callable[[Condition], dict[str, float]]:
+    def cohesion(condition: Condition) -> dict[str, float]:
+        energy = k * condition.variables["moisture_pct"]
+        return {"adhesion_surface_energy_pp_j_m2": energy, "adhesion_surface_energy_pw_j_m2": energy}
+
+    return cohesion
 
 
-CASES = {
-    "cohesion": CaseSpec(
-        name="cohesion",
+def _cohesion_case(name: str, k: float, note: str = "", model_seeds: int = 1) -> CaseSpec:
+    return CaseSpec(
+        name=name,
         description="Moist sandy-loam aggregates in a cylinder lift and a rotating drum at five moisture contents; "
-                    "the base model has no cohesion.",
+                    "the base model has no cohesion." + note,
         material="sandy_loam_aggregates.toml",
         rigs={"cylinder_lift": LIFT, "drum": DRUM}, fixed=FIXED, factors=FACTORS, true_base=TRUE_BASE,
         conditions=_moisture_conditions(), variables=("moisture_pct",), held_out=("lift_m15", "drum_m15"),
         hidden={"effect": "liquid_bridge_cohesion",
                 "meaning": "DMT adhesion (liquid bridges) between particles and with the walls, surface energy "
                            "proportional to the moisture content",
-                "parameters": {"surface_energy_per_moisture_j_m2_pct": COHESION_K},
+                "parameters": {"surface_energy_per_moisture_j_m2_pct": k},
                 "rig_keys": "adhesion_surface_energy_pp_j_m2 = adhesion_surface_energy_pw_j_m2 = k * moisture_pct"},
-        truth_params=_cohesion, seed=1000,
-    ),
+        truth_params=_cohesion_with(k), seed=1000, model_seeds=model_seeds,
+    )
+
+
+CASES = {
+    "cohesion": _cohesion_case("cohesion", COHESION_K, model_seeds=2),
+    "cohesion_weak": _cohesion_case("cohesion_weak", COHESION_K_WEAK,
+                                    " A weaker cohesion than case cohesion's (0.0022 J/m2 per %)."),
     "control": CaseSpec(
         name="control",
         description="The same aggregates, rigs and moisture contents as the cohesion case, measured on the base "
@@ -154,7 +168,9 @@ CASES = {
         conditions=(Condition("lift", "cylinder_lift", {"drum_speed_rpm": 0.0}),
                     Condition("drum_r20", "drum", {"drum_speed_rpm": 20.0}),
                     Condition("drum_r30", "drum", {"drum_speed_rpm": 30.0}),
-                    Condition("drum_r45", "drum", {"drum_speed_rpm": 45.0})),
+                    Condition("drum_r45", "drum", {"drum_speed_rpm": 45.0}),
+                    # a fifth condition: with one held out, 3 values cannot calibrate 2 factors and test an effect
+                    Condition("drum_r60", "drum", {"drum_speed_rpm": 60.0})),
         variables=("drum_speed_rpm",), held_out=("drum_r30",),
         hidden={"effect": "particle_elongation",
                 "meaning": "rigid rods of three touching spheres (aspect ratio 3) instead of single spheres",
@@ -188,7 +204,9 @@ def case_toml(spec: CaseSpec) -> str:
         "[case]", f"name = {json.dumps(spec.name)}", f"description = {json.dumps(spec.description)}", "seed = 0", "",
         "[model]", 'backend = "yade"', f"material = {json.dumps('../../materials/' + spec.material)}",
         f"fidelity = {json.dumps(spec.fidelity)}",
-        "seeds = 1             # one DEM run per point (its scatter is taken from the replicates: calib/discrepancy/calibrate.py)",
+        "seeds = 1             # one DEM run per point (its scatter is taken from the replicates: calib/discrepancy/calibrate.py)"
+        if spec.model_seeds == 1 else
+        f"seeds = {spec.model_seeds}             # DEM runs (seeds) per point: one seed's drum scatter (4 deg) drowned the cohesion signature",
         "timeout_s = 600.0", "workers = 0", "",
         "[model.fixed]",
     ]

@@ -1,0 +1,123 @@
+"""The discrepancy workflow on the YADE-generated hidden-effect data (data/hidden_effect/).
+
+Every DEM run the diagnoses need is in the committed cache ``data/hidden_effect/cache/`` (made by
+``calib discrepancy data/hidden_effect/<case> --cache ...``, see data/hidden_effect/README.md), so
+these tests run the whole workflow on real YADE results in seconds; the model behind the cache
+refuses to run, so a cache miss (a changed case, rig or workflow) fails loudly instead of quietly
+starting YADE. ``test_cached_run_reproduces_in_yade`` (marked yade) re-runs one cached point in
+YADE and checks that the cache still says what YADE says.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from calib.discrepancy.case import load_case
+from calib.discrepancy.workflow import diagnose
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "hidden_effect"
+
+
+class _CacheOnly:
+    """A condition model that only answers from the cache (any request reaching it is a miss)."""
+
+    observables = ("repose_angle_deg", "dynamic_angle_deg")
+
+    def evaluate(self, requests):
+        raise AssertionError(f"{len(requests)} request(s) missing from data/hidden_effect/cache "
+                             f"(first: {requests[0].to_dict()}); regenerate it (data/hidden_effect/README.md)")
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    copy = tmp_path_factory.mktemp("cache") / "cache"
+    shutil.copytree(DATA / "cache", copy)  # the workflow never writes to the repository
+    return copy
+
+
+@pytest.fixture(scope="module")
+def diagnoses(cache):
+    return {name: diagnose(load_case(DATA / name), _CacheOnly(), cache_dir=cache)
+            for name in ("cohesion", "cohesion_weak", "control", "elongation")}
+
+
+def _truth(name: str) -> dict:
+    return json.loads((DATA / name / "truth.json").read_text())
+
+
+def test_control_names_no_effect(diagnoses):
+    """Data from the base model itself (plus noise): nothing is missing, on real YADE runs too."""
+    d = diagnoses["control"]
+    assert _truth("control")["hidden_effect"] is None
+    assert d.chosen_name is None and d.gap_after is None
+    assert d.to_dict()["verdict"].startswith("No effect is missing")
+    assert d.analysis.lack_of_fit["p_value"] > 0.05
+
+
+def test_weak_cohesion_is_ranked_first_but_not_claimed(diagnoses):
+    """0.0022 J/m2 per % moisture raises the lift angle ~8 deg over 0-20 % against a residual sd of
+    2.8 deg: cohesion leads the ranking (moisture trend of the lift residual), but its evidence
+    stays above the naming level, and the workflow says so rather than guessing."""
+    d = diagnoses["cohesion_weak"]
+    top = d.ranking["candidates"][0]
+    assert top["effect"] == _truth("cohesion_weak")["hidden_effect"]["effect"] == "liquid_bridge_cohesion"
+    assert top["strength"]["surface_energy_per_moisture_j_m2_pct"] > 0
+    assert d.chosen_name is None and top["p_holm"] > d.case.options.alpha
+
+
+def test_elongation_base_is_rejected_without_a_named_effect(diagnoses):
+    """Rods measured against a sphere base: the lift residual is far outside noise and lack of fit rejects
+    the base, but with 4 calibration values for 2 factors the candidates cannot be told apart (recorded)."""
+    d = diagnoses["elongation"]
+    assert d.analysis.lack_of_fit["p_value"] < 0.05
+    worst = d.gap_before["worst"]
+    assert worst["condition"] == "lift" and worst["z"] > 2
+    assert {"particle_elongation", "wall_friction"} <= {c["effect"] for c in d.ranking["candidates"] if c["testable"]}
+    assert d.chosen_name is None
+
+
+def test_cohesion_is_named_and_the_gap_halves(diagnoses):
+    """Moisture cohesion hidden in YADE data (lift and drum, 5 moistures, 3 replicates, 2 seeds per
+    simulated point): named, confirmed by recalibration, the standardised RMSE over all conditions
+    at least halves and the held-out conditions' error shrinks further; the recalibrated values lie
+    near the truth (0.6, 0.1, 0.0028 J/m2 per %)."""
+    d = diagnoses["cohesion"]
+    truth = _truth("cohesion")
+    assert d.chosen_name == truth["hidden_effect"]["effect"] == "liquid_bridge_cohesion"
+    before, after = d.gap_before["z_rmse"], d.gap_after["z_rmse"]
+    assert after["all"] <= 0.5 * before["all"] and after["held_out"] <= 0.5 * before["held_out"]
+    for observable, rmse in d.gap_before["rmse"]["held_out"].items():
+        assert d.gap_after["rmse"]["held_out"][observable] <= 0.5 * rmse
+    chosen = d.to_dict()["chosen"]
+    k, k_se = (chosen["recalibrated"]["surface_energy_per_moisture_j_m2_pct"],
+               chosen["recalibrated_standard_errors"]["surface_energy_per_moisture_j_m2_pct"])
+    assert abs(k - truth["hidden_effect"]["parameters"]["surface_energy_per_moisture_j_m2_pct"]) < 3 * k_se
+    assert abs(chosen["recalibrated"]["static_friction"] - truth["true_base"]["static_friction"]) < 0.1
+
+
+@pytest.mark.yade
+def test_cached_run_reproduces_in_yade(tmp_path):
+    """One cached point of the cohesion case (a wet cylinder lift), run again in YADE, gives the cached
+    angle: the committed cache is what this YADE and these rigs produce."""
+    from calib.discrepancy.evaluate import request_hash
+    from calib.discrepancy.model import Condition, Request
+    from calib.discrepancy.yade_model import model_from_case
+
+    case = load_case(DATA / "cohesion")
+    key = case.model_hash()
+    for path in sorted((DATA / "cache").glob("*/*.json")):
+        stored = json.loads(path.read_text())
+        r = stored["request"]
+        request = Request(r["params"], Condition(r["condition"]["id"], r["condition"]["rig"], r["condition"]["variables"]),
+                          r["seed"])
+        if r["condition"]["rig"] == "cylinder_lift" and r["condition"]["variables"]["moisture_pct"] > 0 \
+                and request_hash(request, key) == path.stem:
+            break
+    else:
+        pytest.fail("no cached wet cylinder lift of the cohesion case")
+    value = model_from_case(case, tmp_path).evaluate([request])[0]
+    assert value == pytest.approx(stored["result"], abs=1e-9)
