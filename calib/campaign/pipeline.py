@@ -166,14 +166,12 @@ def _chosen_sequential(ctx: RunContext) -> dict[str, Any]:
     values = list(validation["values"][response]) if validation else [recommended["observed"][response]]
     mean = statistics.fmean(values)
     sd = statistics.stdev(values) if len(values) > 1 else None
-    run_ids = decision["run_ids"]
-    seeds = [read_json(ctx.layout.run_dir(r) / "result.json").get("seed") for r in run_ids]
     return {
         "solution": 1, "settings": decision["settings"], "mean": mean, "sd": sd,
         "cv_percent": (100.0 * sd / abs(mean)) if sd is not None and mean else None, "n": len(values),
         "predicted": recommended["predicted"][response],
         "relative_error_percent": 100.0 * abs(mean - ctx.study.target.value) / abs(ctx.study.target.value),
-        "run_ids": run_ids, "seeds": seeds,
+        "run_ids": decision["run_ids"], "seeds": decision["seeds"],
     }
 
 

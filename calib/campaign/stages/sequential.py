@@ -19,7 +19,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from calib.campaign.executor import RunContext, RunPoint, run_points
+from calib.campaign.executor import PointOutcome, RunContext, RunPoint, run_points
 from calib.campaign.records import input_hashes, write_decision, write_frame, write_json
 from calib.campaign.stages._common import values_with
 
@@ -37,21 +37,21 @@ def plan(ctx: RunContext) -> list[RunPoint]:
     return []
 
 
-def _evaluator(ctx: RunContext):
+def _evaluator(ctx: RunContext, outcomes: list[PointOutcome]):
+    """``evaluate(batch)`` for the search; every run's outcome is appended to ``outcomes``."""
     from calib.sequential import ReplicateTracker
 
     study, response = ctx.study, ctx.study.target.response
     tracker = ReplicateTracker()
-    asked = [0]
 
     def evaluate(batch: list[dict[str, float]]) -> list[dict[str, float]]:
         points = []
         for settings in batch:
-            asked[0] += 1
             values = values_with(study, settings)
-            points.append(RunPoint(f"seq-{asked[0]:02d}", values, tracker.next(values)))
-        outcomes = run_points(ctx, STAGE, points, require_all=False)
-        return [{response: o.response if o.response is not None else math.nan} for o in outcomes]
+            points.append(RunPoint(f"seq-{len(outcomes) + len(points) + 1:02d}", values, tracker.next(values)))
+        done = run_points(ctx, STAGE, points, require_all=False)
+        outcomes.extend(done)
+        return [{response: o.response if o.response is not None else math.nan} for o in done]
 
     return evaluate
 
@@ -64,10 +64,11 @@ def run(ctx: RunContext) -> dict[str, Any]:
     hashes = input_hashes(layout, study, STAGE, inputs(ctx))
     target = study.target
     factors = [f.as_factor() for f in study.factors]
+    outcomes: list[PointOutcome] = []
     result = calibrate_sequential(
         factors,
         {target.response: (target.value, target.sd)},
-        _evaluator(ctx),
+        _evaluator(ctx, outcomes),
         budget=opts.budget,
         batch_size=max(1, ctx.backend.workers),
         rng=study.seed,
@@ -89,6 +90,8 @@ def run(ctx: RunContext) -> dict[str, Any]:
         ctx.logger.warning("sequential: region plot not drawn: %s", exc)
     result.raise_for_status()  # an unreachable target: the message names the closest value and the limiting factor
     rec, val = result.recommended, result.validation
+    wanted = values_with(study, rec.settings)
+    mine = [o for o in outcomes if o.status == "done" and o.point.values == wanted]  # search run + repeats
     verdicts = "; ".join(f"{i.factor} {i.verdict} ({i.low:.4g}-{i.high:.4g})" for i in result.identification)
     reason = (f"{result.message}; {result.n_runs} search runs + {result.n_validation_runs} validation repeats; "
               f"consistent region {100 * result.region_fraction:.1f} % of the factor box; {verdicts}")
@@ -100,27 +103,8 @@ def run(ctx: RunContext) -> dict[str, Any]:
         outputs=outputs,
         status=result.status,
         settings=dict(rec.settings),
-        run_ids=_run_ids(ctx, rec.settings, val),
+        run_ids=[o.run_id for o in mine],
+        seeds=[o.seed for o in mine],
         validation=val.to_dict() if val else None,
         recommended=rec.to_dict(),
     )
-
-
-def _run_ids(ctx: RunContext, settings: dict[str, float], validation) -> list[str]:
-    """Run ids of the recommended point's runs (search run and repeats) from the index."""
-    rows = [r for r in ctx.store.rows() if r["stage"] == STAGE and r["status"] == "done"]
-    from calib.campaign.executor import point_seed
-    from calib.sim.runner import run_id as content_id
-
-    values = values_with(ctx.study, settings)
-    wanted = []
-    n = 1 + (len(validation.values[ctx.study.target.response]) if validation else 0)
-    done = {r["run_id"] for r in rows}
-    for replicate in range(n + 2):
-        for attempt in range(ctx.study.execution.retries + 1):
-            seed = point_seed(ctx.study.seed, values, replicate, attempt)
-            rid = content_id(ctx.study.rig.name, ctx.params(values, seed))
-            if rid in done:
-                wanted.append(rid)
-                break
-    return wanted
