@@ -167,3 +167,34 @@ def test_mixture_pairs_carry_their_own_coefficients_in_the_cylinder_lift(tmp_pat
         assert got["contacts"] > 0, (pair, pairs)
         assert got["static_friction_min"] == pytest.approx(mu) and got["static_friction_max"] == pytest.approx(mu), pair
         assert got["rolling_friction_min"] == pytest.approx(mu_r) and got["rolling_friction_max"] == pytest.approx(mu_r), pair
+
+
+def test_clump_time_step_follows_the_rods_inertia_and_leaves_spheres_alone(tmp_path):
+    """timestep_basis = clump: rods of 5 touching spheres get the step factor of their rigid
+    body (yade_scripts/timestep.py, computed here from the rod's geometry); single spheres
+    keep YADE's P-wave step exactly."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "yade_scripts"))
+    import timestep as ts
+
+    base = {"particle_count": 12, "cylinder_radius_m": 0.02, "stiffness_scale": 0.1, "timestep_fraction": 0.5,
+            "max_sim_time_s": 0.002, "sphere_radius_m": 0.002}
+    steps = {}
+    for shape, extra in (("rod", {"shape": "rod", "rod_lengths_m": [0.02], "rod_length_mass_fractions": [1.0]}),
+                         ("sphere", {"shape": "sphere", "size_ratio_min": 1.0, "size_ratio_max": 1.0})):
+        for basis in ("sphere", "clump"):
+            over = dict(base, timestep_basis=basis, **extra)
+            run = run_rig("cylinder_lift", resolve_params("cylinder_lift", overrides=over), tmp_path / f"{shape}_{basis}")
+            steps[shape, basis] = run.result["timestep_s"]
+    n, r = 5, 1.0
+    m = 4.0 / 3.0 * math.pi * r**3
+    xs = [(i - (n - 1) / 2.0) * 2.0 * r for i in range(n)]
+    axial = n * 0.4 * m * r * r
+    transverse = axial + m * sum(x * x for x in xs)
+    factor = ts.step_factor(m, ts.member_effective_mass(n * m, [axial, transverse, transverse], [xs[-1], 0.0, 0.0], r))
+    assert factor > 1.2
+    # YADE's clump mass and inertia come from a grid (clump_discretization 12): a few per cent
+    assert steps["rod", "clump"] / steps["rod", "sphere"] == pytest.approx(factor, rel=0.04)
+    assert steps["sphere", "clump"] == steps["sphere", "sphere"]

@@ -346,7 +346,14 @@ def run_until(tick, period_steps, max_steps=10**12):
 
 
 def set_timestep(p):
-    O.dt = float(p["timestep_fraction"]) * utils.PWaveTimeStep()
+    """``O.dt = timestep_fraction x`` the P-wave step of ``timestep_basis`` (``timestep.py``)."""
+    if p.get("timestep_basis", "sphere") == "clump":
+        import timestep
+
+        reference, _ = timestep.clump_aware_pwave_step()
+    else:
+        reference = utils.PWaveTimeStep()
+    O.dt = float(p["timestep_fraction"]) * reference
     return O.dt
 
 

@@ -47,9 +47,12 @@ _PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     },
     # issue 3: funnel, drum, bonded straw (figures: benchmarks/rig_speed.py, README "More rigs")
     "funnel": {
-        # seed clusters dominate the cost (their rim spheres set the time step): quick keeps
-        # 6 of their 24 spheres
-        "quick": {"particle_count": 150, "cluster_spheres": 6, "stiffness_scale": 0.01, "timestep_fraction": 0.9},
+        # seed clusters dominate the cost (their rim spheres set YADE's P-wave step): quick
+        # keeps 6 of their 24 spheres and takes the step from the clumps' inertia
+        # (timestep_basis clump, yade_scripts/timestep.py: 2.6x fewer steps, seed 1's angle
+        # 8.45 -> 8.58 deg); fine keeps YADE's step as the reference
+        "quick": {"particle_count": 150, "cluster_spheres": 6, "stiffness_scale": 0.01, "timestep_fraction": 0.9,
+                  "timestep_basis": "clump"},
         "default": {"particle_count": 300, "cluster_spheres": 12, "stiffness_scale": 0.03, "timestep_fraction": 0.5},
         "fine": {"particle_count": 600, "cluster_spheres": 24, "stiffness_scale": 0.1, "timestep_fraction": 0.4},
     },
@@ -57,7 +60,12 @@ _PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         # coarse graining keeps the drum, its speed (Froude number) and fill; the particles
         # grow (seed 003's 3 mm soil: 15 mm at quick, D/d = 10; 9 mm at default)
         # (restitution stays within ~5 % up to 1.5 P-wave steps, ../shared/YADE_NOTES.md)
-        "quick": {"coarse_grain_factor": 5.0, "stiffness_scale": 0.01, "timestep_fraction": 0.9, "startup_revolutions": 0.5, "measure_revolutions": 1.0},
+        # quick turns a quarter revolution before measuring and measures half a revolution
+        # in 12 snapshots (seed 003 measures over several); its cost is the bed's contacts at
+        # every step, so fewer steps is the lever: 0.9 of the P-wave step is near the edge
+        # (1.0 x the clump-aware step with a 50-step rolling fix diverged at t = 6 s)
+        "quick": {"coarse_grain_factor": 5.0, "stiffness_scale": 0.01, "timestep_fraction": 0.9, "startup_revolutions": 0.25,
+                  "measure_revolutions": 0.5, "snapshots_per_revolution": 24},
         "default": {"coarse_grain_factor": 3.0, "stiffness_scale": 0.03, "timestep_fraction": 0.5},
         "fine": {"coarse_grain_factor": 1.5, "stiffness_scale": 0.1, "timestep_fraction": 0.4},
     },
