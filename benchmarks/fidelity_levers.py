@@ -3,13 +3,16 @@
     .venv/bin/python benchmarks/fidelity_levers.py [--seeds 1,2,3] [--base quick]
 
 Starting from a fidelity preset of the rice-straw material, it changes one lever at a time
-(stiffness scale, time-step fraction, particle count) and prints, per setting, the angle's
-mean and sd over the seeds, the mean wall time and its ratio to the base setting.
+(stiffness scale, time-step fraction, the time step's basis, particle count) and prints, per
+setting, the angle's mean and sd over the seeds, the mean steps, the mean wall and CPU time
+of a run and the CPU time's ratio to the lever's first setting (CPU: the YADE processes' own
+time, less sensitive than wall time to other jobs on the machine).
 """
 
 from __future__ import annotations
 
 import argparse
+import resource
 import statistics
 import sys
 import time
@@ -21,9 +24,15 @@ from calib.sim.materials import load_material
 
 ROOT = Path(__file__).resolve().parents[1]
 
+
+def _children_cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
 LEVERS = {
     "stiffness_scale": [1.0, 0.3, 0.1, 0.03],
     "timestep_fraction": [0.3, 0.5, 0.7],
+    "timestep_basis": ["sphere", "clump"],
     "particle_count": [60, 100, 160],
 }
 
@@ -40,22 +49,26 @@ def main(argv: list[str] | None = None) -> int:
     base = fidelity_params("cylinder_lift", args.base)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     print(f"base preset {args.base}: {base}")
-    print(f"{'lever':18s} {'value':>8s} {'angle_mean':>10s} {'angle_sd':>8s} {'wall_s':>7s} {'wall_ratio':>10s}")
+    print(f"{'lever':18s} {'value':>8s} {'angle_mean':>10s} {'angle_sd':>8s} {'steps':>7s} {'wall_s':>7s} {'cpu_s':>7s} {'cpu_ratio':>9s}")
     for lever in args.levers.split(","):
-        ref_wall = None
+        ref_cpu = None
         for value in LEVERS[lever]:
-            angles, walls = [], []
+            angles, walls, cpus, steps = [], [], [], []
             for seed in seeds:
+                cpu0 = _children_cpu_s()
                 out = simulate(
                     "cylinder_lift", material=material, fidelity=args.base, overrides={lever: value}, seed=seed,
                     run_dir=Path(args.out) / stamp / lever / str(value) / str(seed),
                 )
+                cpus.append(_children_cpu_s() - cpu0)
                 angles.append(out["repose_angle_deg"])
                 walls.append(out["wall_s"])
-            wall = statistics.mean(walls)
-            ref_wall = ref_wall or wall
+                steps.append(out["steps"])
+            cpu = statistics.mean(cpus)
+            ref_cpu = ref_cpu or cpu
             sd = statistics.stdev(angles) if len(angles) > 1 else float("nan")
-            print(f"{lever:18s} {value:8g} {statistics.mean(angles):10.2f} {sd:8.2f} {wall:7.1f} {wall / ref_wall:10.2f}", flush=True)
+            print(f"{lever:18s} {value!s:>8s} {statistics.mean(angles):10.2f} {sd:8.2f} {statistics.mean(steps):7.0f} "
+                  f"{statistics.mean(walls):7.1f} {cpu:7.1f} {cpu / ref_cpu:9.2f}", flush=True)
     return 0
 
 
