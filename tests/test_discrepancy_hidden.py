@@ -69,15 +69,23 @@ def test_weak_cohesion_is_ranked_first_but_not_claimed(diagnoses):
     assert d.chosen_name is None and top["p_holm"] > d.case.options.alpha
 
 
-def test_elongation_base_is_rejected_without_a_named_effect(diagnoses):
-    """Rods measured against a sphere base: the lift residual is far outside noise and lack of fit rejects
-    the base, but with 4 calibration values for 2 factors the candidates cannot be told apart (recorded)."""
+def test_elongation_is_named_not_wall_friction(diagnoses):
+    """Rods of three spheres measured against a sphere base, in two lifts and six drums (the
+    walls' share varied by pile size, drum length and fill): elongation is named, wall
+    friction (which fitted the first five conditions as well) is not, and recalibrating with
+    rods shrinks the gap, most at the held-out drum."""
     d = diagnoses["elongation"]
-    assert d.analysis.lack_of_fit["p_value"] < 0.05
-    worst = d.gap_before["worst"]
-    assert worst["condition"] == "lift" and worst["z"] > 2
-    assert {"particle_elongation", "wall_friction"} <= {c["effect"] for c in d.ranking["candidates"] if c["testable"]}
-    assert d.chosen_name is None
+    truth = _truth("elongation")
+    assert d.analysis.lack_of_fit["p_value"] < 0.001
+    ranking = {c["effect"]: c for c in d.ranking["candidates"] if c["testable"]}
+    assert d.chosen_name == truth["hidden_effect"]["effect"] == "particle_elongation"
+    assert ranking["particle_elongation"]["p_holm"] < d.case.options.alpha < ranking["wall_friction"]["p_holm"]
+    assert ranking["particle_elongation"]["fraction_explained"] > 5 * ranking["wall_friction"]["fraction_explained"]
+    chosen = d.to_dict()["chosen"]
+    assert chosen["confirmation"]["confirmed"]
+    assert chosen["recalibrated"]["aspect_ratio"] > 1.5          # rods, not spheres
+    before, after = d.gap_before["z_rmse"], d.gap_after["z_rmse"]
+    assert after["all"] < 0.8 * before["all"] and after["held_out"] < 0.6 * before["held_out"]
 
 
 def test_cohesion_is_named_and_the_gap_halves(diagnoses):

@@ -25,8 +25,10 @@ Cases (truth.json has the numbers):
   in a cylinder lift and a rotating drum, soil aggregates (pairs of 4 mm spheres);
 - ``control``: the base model itself at the same conditions (no effect missing);
 - ``elongation``: rods of three touching spheres measured against a base model of single
-  spheres of the same sphere radius, in a cylinder lift and the drum at 20, 30 and 45 rpm
-  (the lift's condition variable ``drum_speed_rpm`` is 0: it does not turn).
+  spheres of the same sphere radius, in two cylinder lifts (500 particles in 30 mm, 1000 in
+  38 mm) and the drum at 20, 30, 45 and 60 rpm, twice as long at 30 and 60 rpm and 30 % full
+  at 30 rpm (every condition carries every variable; each rig ignores the other's keys, and
+  the lifts' ``drum_speed_rpm`` is 0: they do not turn).
 """
 
 from __future__ import annotations
@@ -74,6 +76,10 @@ DRUM = {
     "fill_round_time_s": 0.25,
 }
 MOISTURE = (0.0, 5.0, 10.0, 15.0, 20.0)
+#: the elongation case's condition variables at the rigs' values (each rig ignores the
+#: other's keys: the lift does not turn, the drum has no particle count)
+ELONGATION_VARIABLES_AT_BASE = {"drum_speed_rpm": 30.0, "drum_length_m": DRUM["drum_length_m"], "fill_level": 0.5,
+                                "particle_count": 500, "cylinder_radius_m": LIFT["cylinder_radius_m"]}
 
 
 @dataclass(frozen=True)
@@ -165,19 +171,35 @@ CASES = {
         # 500 particles: 400 single spheres of this size spread into a layer (2.9 deg, flank R2 0.64)
         rigs={"cylinder_lift": {**LIFT, "particle_count": 500}, "drum": DRUM}, fixed=FIXED, factors=FACTORS,
         true_base=TRUE_BASE,
-        conditions=(Condition("lift", "cylinder_lift", {"drum_speed_rpm": 0.0}),
-                    Condition("drum_r20", "drum", {"drum_speed_rpm": 20.0}),
-                    Condition("drum_r30", "drum", {"drum_speed_rpm": 30.0}),
-                    Condition("drum_r45", "drum", {"drum_speed_rpm": 45.0}),
-                    # a fifth condition: with one held out, 3 values cannot calibrate 2 factors and test an effect
-                    Condition("drum_r60", "drum", {"drum_speed_rpm": 60.0})),
-        variables=("drum_speed_rpm",), held_out=("drum_r30",),
+        # Conditions 1-5: the lift and the drum at four speeds. With those alone a lower
+        # particle-wall friction explained the residuals as well as elongation (98 % vs 25 %,
+        # neither named): both act on the lift and flatten the drum's speed trend. Conditions
+        # 6-9 change the share of the walls in each rig, which a wall effect follows and a
+        # shape effect does not: a bigger pile in a wider cylinder (twice the particles, the
+        # same column aspect), a drum twice as long (end walls half as important) at two
+        # speeds, and a drum 30 % full (more of the bed on the shell).
+        conditions=tuple(Condition(cid, rig, {**ELONGATION_VARIABLES_AT_BASE, **values}) for cid, rig, values in (
+            ("lift", "cylinder_lift", {"drum_speed_rpm": 0.0}),
+            ("drum_r20", "drum", {"drum_speed_rpm": 20.0}),
+            ("drum_r30", "drum", {"drum_speed_rpm": 30.0}),
+            ("drum_r45", "drum", {"drum_speed_rpm": 45.0}),
+            # a fifth condition: with one held out, 3 values cannot calibrate 2 factors and test an effect
+            ("drum_r60", "drum", {"drum_speed_rpm": 60.0}),
+            ("lift_big", "cylinder_lift", {"drum_speed_rpm": 0.0, "particle_count": 1000, "cylinder_radius_m": 0.019}),
+            ("drum_long_r30", "drum", {"drum_speed_rpm": 30.0, "drum_length_m": 0.04}),
+            ("drum_long_r60", "drum", {"drum_speed_rpm": 60.0, "drum_length_m": 0.04}),
+            ("drum_fill30_r30", "drum", {"drum_speed_rpm": 30.0, "fill_level": 0.3}),
+        )),
+        variables=tuple(ELONGATION_VARIABLES_AT_BASE), held_out=("drum_r30",),
         hidden={"effect": "particle_elongation",
                 "meaning": "rigid rods of three touching spheres (aspect ratio 3) instead of single spheres",
                 "parameters": {"aspect_ratio": 3.0},
                 "rig_keys": "shape = rod, rod_lengths_m = [3 * 2 * sphere_radius_m], rod_sphere_spacing = 2"},
         truth_rigs={"shape": "rod", "rod_lengths_m": [0.012], "rod_length_mass_fractions": [1.0], "rod_sphere_spacing": 2.0},
-        seed=3000,
+        # 6 replicates and 2 simulated seeds per point: with 3 and 1 (the single run's scatter
+        # of ~3.5 deg in the lifts dominating their sigma) elongation was ranked first (55 %
+        # explained, aspect ratio 2.67) but its Holm p was 0.078
+        replicates=6, model_seeds=2, seed=3000,
     ),
 }
 
@@ -206,7 +228,7 @@ def case_toml(spec: CaseSpec) -> str:
         f"fidelity = {json.dumps(spec.fidelity)}",
         "seeds = 1             # one DEM run per point (its scatter is taken from the replicates: calib/discrepancy/calibrate.py)"
         if spec.model_seeds == 1 else
-        f"seeds = {spec.model_seeds}             # DEM runs (seeds) per point: one seed's drum scatter (4 deg) drowned the cohesion signature",
+        f"seeds = {spec.model_seeds}             # DEM runs (seeds) per point: one seed's scatter drowned the effect's signature",
         "timeout_s = 600.0", "workers = 0", "",
         "[model.fixed]",
     ]
