@@ -18,8 +18,12 @@ Ctrl-C stops the backend's runs, marks their rows ``interrupted`` and re-raises.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
+import signal
+import threading
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -85,8 +89,35 @@ class RunContext:
         return resolve_run_params(rig.name, self.study.material_file, rig.fidelity, rig.fixed, values, seed)
 
 
+@contextlib.contextmanager
+def interrupt_at_safe_points() -> Iterator[Callable[[], bool]]:
+    """While runs are in flight, Ctrl-C sets a flag the loop checks instead of raising anywhere.
+
+    A KeyboardInterrupt raised wherever the main thread happens to be can land between a
+    lock's acquire and its ``try`` (the progress bar's, a logging handler's): the cleanup that
+    follows then waits for that lock forever (``calib run`` hung after Ctrl-C, now and then).
+    Yields a function telling whether Ctrl-C was pressed; the caller raises KeyboardInterrupt
+    at a point of its choosing. Outside the main thread (no signals there) it never fires.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda: False
+        return
+    pressed = threading.Event()
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: pressed.set())
+    try:
+        yield pressed.is_set
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def run_points(ctx: RunContext, stage: str, points: list[RunPoint], *, require_all: bool = True) -> list[PointOutcome]:
     """Make sure every point has a finished run (see the module notes); outcomes in order."""
+    with interrupt_at_safe_points() as interrupted:
+        return _run_points(ctx, stage, points, require_all, interrupted)
+
+
+def _run_points(ctx: RunContext, stage: str, points: list[RunPoint], require_all: bool,
+                interrupted: Callable[[], bool]) -> list[PointOutcome]:
     from calib.sim.runner import run_id as content_id
 
     study, rig = ctx.study, ctx.study.rig.name
@@ -149,9 +180,13 @@ def run_points(ctx: RunContext, stage: str, points: list[RunPoint], *, require_a
 
     try:
         for i in range(len(points)):
+            if interrupted():
+                raise KeyboardInterrupt
             start(i, 0)
         while inflight:
             done, _ = ctx.backend.wait(set(inflight))
+            if interrupted():
+                raise KeyboardInterrupt
             for future in done:
                 indices, attempt, rid = inflight.pop(future)
                 by_run.pop(rid, None)
@@ -169,6 +204,8 @@ def run_points(ctx: RunContext, stage: str, points: list[RunPoint], *, require_a
                 if result["status"] == "done":
                     ctx.store.record(stage, rid, status="done", started=result["started"], finished=result["finished"],
                                      wall_s=result["wall_s"], response=result["response"], error=None)
+        if interrupted():  # pressed during the last wait
+            raise KeyboardInterrupt
     except KeyboardInterrupt:
         ctx.backend.abort(set(inflight))
         n = ctx.store.mark_interrupted()
