@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import resource
 import sys
 from pathlib import Path
 
@@ -21,6 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
+from _cpu import children_cpu_s  # noqa: E402
 from test_discrepancy_yade import TINY_AGGREGATES  # noqa: E402
 
 from calib.discrepancy.case import load_case  # noqa: E402
@@ -52,10 +52,9 @@ def main(argv: list[str] | None = None) -> int:
     print("hidden-effect cohesion rigs at 20 % moisture, seed 99, one run at a time:")
     for rig, tag in (("cylinder_lift", "lift"), ("drum", "drum")):
         request = Request(params, Condition(f"{tag}_m20", rig, {"moisture_pct": 20.0}), 99)
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        before = children_cpu_s()
         value = model.evaluate([request])[0]
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
-        cpu = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+        cpu = children_cpu_s() - before
         result = json.loads((model.run_directory(rig, model.run_params(request)) / "result.json").read_text())
         print(f"  {rig:13s} wall {result['wall_s']:6.1f} s  CPU {cpu:6.1f} s  steps {result['steps']:6d}  "
               f"particles {result.get('particles')}  spheres {result.get('spheres')}  {value}")

@@ -12,11 +12,12 @@ time, less sensitive than wall time to other jobs on the machine).
 from __future__ import annotations
 
 import argparse
-import resource
 import statistics
 import sys
 import time
 from pathlib import Path
+
+from _cpu import children_cpu_s
 
 from calib.sim import simulate
 from calib.sim.fidelity import fidelity_params
@@ -24,10 +25,6 @@ from calib.sim.materials import load_material
 
 ROOT = Path(__file__).resolve().parents[1]
 
-
-def _children_cpu_s() -> float:
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return usage.ru_utime + usage.ru_stime
 
 LEVERS = {
     "stiffness_scale": [1.0, 0.3, 0.1, 0.03],
@@ -55,12 +52,12 @@ def main(argv: list[str] | None = None) -> int:
         for value in LEVERS[lever]:
             angles, walls, cpus, steps = [], [], [], []
             for seed in seeds:
-                cpu0 = _children_cpu_s()
+                cpu0 = children_cpu_s()
                 out = simulate(
                     "cylinder_lift", material=material, fidelity=args.base, overrides={lever: value}, seed=seed,
                     run_dir=Path(args.out) / stamp / lever / str(value) / str(seed),
                 )
-                cpus.append(_children_cpu_s() - cpu0)
+                cpus.append(children_cpu_s() - cpu0)
                 angles.append(out["repose_angle_deg"])
                 walls.append(out["wall_s"])
                 steps.append(out["steps"])

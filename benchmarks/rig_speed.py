@@ -18,11 +18,12 @@ ratios within one run).
 from __future__ import annotations
 
 import argparse
-import resource
 import statistics
 import sys
 import time
 from pathlib import Path
+
+from _cpu import children_cpu_s
 
 from calib.sim import simulate
 from calib.sim.analysis import ANGLE_RIGS
@@ -34,11 +35,6 @@ RIG_MATERIALS = {
     "drum": ROOT / "data/materials/soil_cotton_residue.toml",
     "bending": ROOT / "data/materials/wheat_straw_bonded.toml",
 }
-
-
-def _children_cpu_s() -> float:
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return usage.ru_utime + usage.ru_stime
 
 
 def _figure(out: dict) -> str:
@@ -77,9 +73,9 @@ def main(argv: list[str] | None = None) -> int:
         for fid in args.fidelities.split(","):
             angles, walls = [], []
             for seed in seeds if rig in ANGLE_RIGS else seeds[:1]:
-                cpu0 = _children_cpu_s()
+                cpu0 = children_cpu_s()
                 out = simulate(rig, material=material, fidelity=fid, seed=seed, run_dir=Path(args.out) / stamp / rig / fid / str(seed))
-                cpu = _children_cpu_s() - cpu0
+                cpu = children_cpu_s() - cpu0
                 rate = out["spheres"] * out["steps"] / max(out["wall_s"], 1e-9)
                 if out.get("repose_angle_deg") is not None:
                     angles.append(out["repose_angle_deg"])
