@@ -173,11 +173,7 @@ def test_clump_time_step_follows_the_rods_inertia_and_leaves_spheres_alone(tmp_p
     """timestep_basis = clump: rods of 5 touching spheres get the step factor of their rigid
     body (yade_scripts/timestep.py, computed here from the rod's geometry); single spheres
     keep YADE's P-wave step exactly."""
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "yade_scripts"))
-    import timestep as ts
+    from test_timestep import _rod, ts
 
     base = {"particle_count": 12, "cylinder_radius_m": 0.02, "stiffness_scale": 0.1, "timestep_fraction": 0.5,
             "max_sim_time_s": 0.002, "sphere_radius_m": 0.002}
@@ -188,12 +184,8 @@ def test_clump_time_step_follows_the_rods_inertia_and_leaves_spheres_alone(tmp_p
             over = dict(base, timestep_basis=basis, **extra)
             run = run_rig("cylinder_lift", resolve_params("cylinder_lift", overrides=over), tmp_path / f"{shape}_{basis}")
             steps[shape, basis] = run.result["timestep_s"]
-    n, r = 5, 1.0
-    m = 4.0 / 3.0 * math.pi * r**3
-    xs = [(i - (n - 1) / 2.0) * 2.0 * r for i in range(n)]
-    axial = n * 0.4 * m * r * r
-    transverse = axial + m * sum(x * x for x in xs)
-    factor = ts.step_factor(m, ts.member_effective_mass(n * m, [axial, transverse, transverse], [xs[-1], 0.0, 0.0], r))
+    m, mass, inertia, xs = _rod(5)
+    factor = ts.step_factor(m, ts.member_effective_mass(mass, inertia, [xs[-1], 0.0, 0.0], 1.0))
     assert factor > 1.2
     # YADE's clump mass and inertia come from a grid (clump_discretization 12): a few per cent
     assert steps["rod", "clump"] / steps["rod", "sphere"] == pytest.approx(factor, rel=0.04)

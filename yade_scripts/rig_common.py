@@ -350,7 +350,7 @@ def set_timestep(p):
     if p.get("timestep_basis", "sphere") == "clump":
         import timestep
 
-        reference, _ = timestep.clump_aware_pwave_step()
+        reference = timestep.clump_aware_pwave_step()
     else:
         reference = utils.PWaveTimeStep()
     O.dt = float(p["timestep_fraction"]) * reference

@@ -111,15 +111,11 @@ def member_step(radius_m, young_pa, density_kg_m3, effective_masses_kg):
 
 
 def clump_aware_pwave_step():
-    """The smallest step over the scene's spheres with clumps' inertia (s); needs YADE.
-
-    Also returns how many clump members and loose spheres were considered:
-    ``(step_s, {"clump_members": n, "loose_spheres": k})``.
-    """
+    """The smallest step over the scene's spheres with clumps' inertia (s); needs YADE."""
     from yade import O, Sphere
 
     step = math.inf
-    members = loose = 0
+    inertia_of = {}  # clump id -> its inertia tensor in the global frame (one per clump)
     for body in O.bodies:
         if body is None or not isinstance(body.shape, Sphere):
             continue
@@ -129,15 +125,13 @@ def clump_aware_pwave_step():
         radius = body.shape.radius
         if body.isClumpMember:
             clump = O.bodies[body.clumpId]
-            matrix = clump.state.ori.toRotationMatrix()
-            rot = np.array([[matrix[i, j] for j in range(3)] for i in range(3)])
-            inertia = rot @ np.diag([clump.state.inertia[i] for i in range(3)]) @ rot.T
+            if body.clumpId not in inertia_of:
+                matrix = clump.state.ori.toRotationMatrix()
+                rot = np.array([[matrix[i, j] for j in range(3)] for i in range(3)])
+                inertia_of[body.clumpId] = rot @ np.diag([clump.state.inertia[i] for i in range(3)]) @ rot.T
             offset = np.array([body.state.pos[i] - clump.state.pos[i] for i in range(3)])
-            masses = member_effective_mass(clump.state.mass, inertia, offset, radius)
+            masses = member_effective_mass(clump.state.mass, inertia_of[body.clumpId], offset, radius)
             step = min(step, member_step(radius, mat.young, mat.density, masses))
-            members += 1
         else:
             step = min(step, sphere_pwave_step(radius, mat.young, mat.density))
-            loose += 1
-    return step, {"clump_members": members, "loose_spheres": loose}
-
+    return step
