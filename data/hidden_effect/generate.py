@@ -76,10 +76,14 @@ DRUM = {
     "fill_round_time_s": 0.25,
 }
 MOISTURE = (0.0, 5.0, 10.0, 15.0, 20.0)
+#: the elongation case's lift: 500 particles (400 single spheres of this size spread into a
+#: layer: 2.9 deg, flank R2 0.64)
+ELONGATION_LIFT = {**LIFT, "particle_count": 500}
 #: the elongation case's condition variables at the rigs' values (each rig ignores the
 #: other's keys: the lift does not turn, the drum has no particle count)
 ELONGATION_VARIABLES_AT_BASE = {"drum_speed_rpm": 30.0, "drum_length_m": DRUM["drum_length_m"], "fill_level": 0.5,
-                                "particle_count": 500, "cylinder_radius_m": LIFT["cylinder_radius_m"]}
+                                "particle_count": ELONGATION_LIFT["particle_count"],
+                                "cylinder_radius_m": ELONGATION_LIFT["cylinder_radius_m"]}
 
 
 @dataclass(frozen=True)
@@ -168,8 +172,7 @@ CASES = {
         description="Elongated soil-residue particles in a cylinder lift and a drum at three speeds, against a base "
                     "model of single spheres of the same sphere radius.",
         material="sandy_loam_spheres.toml",
-        # 500 particles: 400 single spheres of this size spread into a layer (2.9 deg, flank R2 0.64)
-        rigs={"cylinder_lift": {**LIFT, "particle_count": 500}, "drum": DRUM}, fixed=FIXED, factors=FACTORS,
+        rigs={"cylinder_lift": ELONGATION_LIFT, "drum": DRUM}, fixed=FIXED, factors=FACTORS,
         true_base=TRUE_BASE,
         # Conditions 1-5: the lift and the drum at four speeds. With those alone a lower
         # particle-wall friction explained the residuals as well as elongation (98 % vs 25 %,
