@@ -197,10 +197,15 @@ class Case:
 
         Not the number of seeds (each request carries its own seed) nor where the material file
         lies (its name and content count): a cache made on one machine serves a clone elsewhere.
+        The fidelity preset's values for each rig count too, so a preset that changes (a faster
+        quick lift) cannot serve cached results of the old one.
         """
+        from calib.sim.fidelity import fidelity_params
+
         data = self.to_dict()
         model = {k: v for k, v in data["model"].items() if k not in ("workers", "timeout_s", "seeds", "material")}
-        key = {"model": model, "rigs": data["rigs"]}
+        key = {"model": model, "rigs": data["rigs"],
+               "presets": {rig: fidelity_params(rig, self.model.fidelity) for rig in sorted(data["rigs"])}}
         if self.model.material:
             key["material"] = Path(self.model.material).name
         if self.model.material and Path(self.model.material).is_file():
