@@ -3,6 +3,8 @@
     .venv/bin/python benchmarks/rig_speed.py [--rigs cylinder_lift,drop] [--fidelities quick,default] [--seeds 1,2,3,4,5]
         [--material data/materials/rice_straw.toml] [--out runs/bench]
     .venv/bin/python benchmarks/rig_speed.py --rigs funnel,drum,bending --fidelities quick
+    .venv/bin/python benchmarks/rig_speed.py --rigs cylinder_lift --fidelities quick \
+        --set restitution_pp=0.29 --set static_friction_pp=0.22 --set rolling_friction_pp=0.01
 
 Without --material each rig runs its seed's material (funnel: the Leymus seed-straw
 mixture, drum: soil with cotton residue, bending: bonded wheat straw, the others: rice
@@ -28,6 +30,7 @@ from _cpu import children_cpu_s
 from calib.sim import simulate
 from calib.sim.analysis import ANGLE_RIGS
 from calib.sim.materials import load_material
+from calib.sim.params import parse_assignment
 
 ROOT = Path(__file__).resolve().parents[1]
 RIG_MATERIALS = {
@@ -62,8 +65,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--fidelities", default="quick,default")
     ap.add_argument("--seeds", default="1,2,3,4,5", help="seeds for angle rigs (micro-rigs use the first)")
     ap.add_argument("--material", default=None, help="material file for every rig (default: each rig's seed material, rice straw for the others)")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="set one rig parameter of every run (SI units; repeatable), e.g. a contact coefficient")
     ap.add_argument("--out", default=str(ROOT / "runs/bench"))
     args = ap.parse_args(argv)
+    overrides = dict(parse_assignment(a) for a in args.overrides)
     seeds = [int(s) for s in args.seeds.split(",")]
     stamp = time.strftime("%Y%m%d-%H%M%S")
     header = f"{'rig':14s} {'fidelity':8s} {'seed':>4s} {'particles':>9s} {'spheres':>7s} {'steps':>7s} {'sim_s':>6s} {'wall_s':>7s} {'cpu_s':>7s} {'sphere-steps/s':>14s}  figure"
@@ -74,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
             angles, walls = [], []
             for seed in seeds if rig in ANGLE_RIGS else seeds[:1]:
                 cpu0 = children_cpu_s()
-                out = simulate(rig, material=material, fidelity=fid, seed=seed, run_dir=Path(args.out) / stamp / rig / fid / str(seed))
+                out = simulate(rig, material=material, fidelity=fid, overrides=overrides, seed=seed, run_dir=Path(args.out) / stamp / rig / fid / str(seed))
                 cpu = children_cpu_s() - cpu0
                 rate = out["spheres"] * out["steps"] / max(out["wall_s"], 1e-9)
                 if out.get("repose_angle_deg") is not None:

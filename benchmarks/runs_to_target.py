@@ -58,7 +58,10 @@ ROOT = Path(__file__).resolve().parents[1]
 TOL = 2.0  # per cent
 YADE_FIXED = {"particle_count": 40, "cylinder_radius_m": 0.025, "rod_lengths_m": [0.02, 0.03],
               "rod_length_mass_fractions": [0.5, 0.5], "lift_speed_m_s": 0.1, "stiffness_scale": 0.1,
-              "timestep_fraction": 0.6}
+              "timestep_fraction": 0.6,
+              # YADE's own step, as when the README's figures were taken (the quick preset
+              # now takes the clump step)
+              "timestep_basis": "sphere"}
 YADE_TRUTH = {"restitution_pp": 0.45, "static_friction_pp": 0.5, "rolling_friction_pp": 0.08}
 
 
