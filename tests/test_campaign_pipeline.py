@@ -256,6 +256,24 @@ def test_ascent_steps_back_when_the_error_rises_at_once(tmp_path):
     assert path["step"].tolist() == [0, 1, 2] and "step 0" in decision["reason"]
 
 
+def test_ascent_from_the_edge_spans_steps_1_and_2_when_the_target_lies_between(tmp_path):
+    """From the edge (rolling friction 0: no step behind is valid) with the target between steps 1
+    (20.2 deg) and 2 (27.7 deg), closer to step 1: steps 1 and 2 become the -1 and +1 levels."""
+    study = load_study(write_study(tmp_path, fake_study_text(target="value = 22.0")))
+    run_campaign(study, tmp_path / "out", backend="inline", until="rsm")
+    decision = json.loads((tmp_path / "out/stages/ascent/decision.json").read_text())
+    path = pd.read_csv(tmp_path / "out/stages/ascent/path.csv")
+    assert path["step"].tolist() == [1, 2]
+    assert path["repose_angle_deg"].iloc[0] < 22.0 < path["repose_angle_deg"].iloc[1]
+    assert decision["decision"] == "span the response surface from step 1 to step 2"
+    levels = {f["name"]: (f["low"], f["high"]) for f in decision["rsm_factors"]}
+    for name in levels:
+        assert sorted(path[name]) == pytest.approx(list(levels[name]))
+    assert levels["rolling_friction_pp"] == pytest.approx((0.0, 0.05))
+    assert decision["centre"]["rolling_friction_pp"] == pytest.approx(0.025)
+    assert (tmp_path / "out/stages/rsm/decision.json").is_file()
+
+
 def test_turning_step_is_where_the_error_passes_its_minimum():
     """The error passes its minimum where the response crosses the target (the closer step of
     the two) or after two successive rises on one side; one noisy rise is not a turn."""

@@ -8,8 +8,12 @@ larger than the step before it. That earlier step (the minimum) becomes the resp
 centre, its neighbours on the path the -1 and +1 levels (:func:`calib.doe.factors_around_run`),
 as in seed 000 (steps 1-3 of Table 5 giving Table 6). Non-selected factors stay at their hold
 values. When the error already rises from the first step (the target lies behind the start)
-one step behind the start is run, numbered 0, if the rig accepts its values. With ``[ascent] enabled = false`` the stage records that the response surface spans
-the screening ranges of the selected factors (seed 001's order).
+one step behind the start is run, numbered 0, if the rig accepts its values. If it does not (a
+path from the edge of the ranges, a coefficient at 0) and the response crosses the target
+between steps 1 and 2, steps 1 and 2 become the -1 and +1 levels (the centre halfway); if the
+target lies behind the start, the stage stops and says so. With ``[ascent] enabled = false`` the
+stage records that the response surface spans the screening ranges of the selected factors
+(seed 001's order).
 """
 
 from __future__ import annotations
@@ -161,12 +165,33 @@ def run(ctx: RunContext) -> dict[str, Any]:
     if turn is None:
         raise CampaignError(f"ascent: the relative error is still falling at the last step ({table}); "
                             "raise [ascent] max_steps or step, or check the factor ranges")
-    if turn == 0:
-        raise CampaignError(f"ascent: the relative error rises from the first step ({table}) and the rig does not "
-                            "allow a step behind it: the target is within one step of the start; use a smaller "
-                            "[ascent] step or start = \"centre\"")
-    best = turn + first
     responses = [o.response for o in outcomes]
+    if turn == 0:
+        if len(responses) < 2 or (responses[0] - target) * (responses[1] - target) > 0:
+            raise CampaignError(f"ascent: the relative error rises from the first step ({table}) and the rig does not "
+                                "allow a step behind it: the target is within one step of the start; use a smaller "
+                                "[ascent] step or start = \"centre\"")
+        # the target lies between the start and step 2, and nothing behind the start is valid
+        # (a coefficient at its bound): the response surface spans steps 1 and 2
+        levels = [{"name": f.name, "low": min(a, b), "high": max(a, b)}
+                  for f, a, b in ((f, outcomes[0].point.values[f.name], outcomes[1].point.values[f.name]) for f in factors)]
+        return write_decision(
+            layout, STAGE,
+            decision="span the response surface from step 1 to step 2",
+            reason=(f"the response crosses the target {target:g} between steps 1 and 2 and is closest at step 1 "
+                    f"({errors[0]:.2f}%); no step behind the start is valid for the rig, so steps 1 and 2 give "
+                    f"the -1 and +1 levels and the centre lies halfway ({table})"),
+            inputs=hashes,
+            outputs=[path_csv],
+            direction=direction,
+            predicted_start_response=predicted,
+            best_step=first,
+            best_relative_error_percent=errors[0],
+            centre={lv["name"]: tidy(0.5 * (lv["low"] + lv["high"])) for lv in levels},
+            rsm_factors=levels,
+            selected=selected,
+        )
+    best = turn + first
     if len(responses) > turn + 1 and (responses[turn] - target) * (responses[turn + 1] - target) <= 0:
         after = f"the response crosses the target between steps {best} and {best + 1}"
     elif len(responses) > turn + 1:
