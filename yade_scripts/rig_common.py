@@ -222,7 +222,6 @@ class Contact:
         )
         self.wall_ids = []
         self.dry_wall_ids = set()  # walls without adhesion (see the class doc)
-        self._radius_m = {}  # body id -> sphere radius (YADE never reuses an erased id)
 
     def _pairs(self, key):
         pm, wm = self.particle_mat, self.wall_mat
@@ -259,14 +258,13 @@ class Contact:
     def fix_wall_rolling(self):
         """Give every particle-wall contact its own rolling coefficient and adhesion (see class doc).
 
-        Runs every few steps in Python, so it does the least per contact: radii from a cache
-        by body id (YADE never reuses an erased id), one ``phys`` lookup per contact; the
-        values are bit for bit those of the plain expressions.
+        Runs every few steps in Python, so it does the least per contact (one ``phys`` lookup,
+        bound methods held in locals); the values are bit for bit those of the plain
+        expressions.
         """
         mu_r = self.p["rolling_friction_pw"]
         mu_r2 = mu_r**2
         wet = 4.0 * math.pi * self.p["adhesion_surface_energy_pw_j_m2"]
-        radius = self._radius_m
         bodies, with_body = O.bodies, O.interactions.withBody
         for wid in self.wall_ids:
             pull = 0.0 if wid in self.dry_wall_ids else wet
@@ -276,9 +274,7 @@ class Contact:
                 other = i.id1
                 if other == wid:
                     other = i.id2
-                r = radius.get(other)
-                if r is None:
-                    r = radius[other] = bodies[other].shape.radius
+                r = bodies[other].shape.radius  # not cached: the breakage rigs grow fragments
                 phys = i.phys
                 phys.maxBendPl = mu_r * r
                 phys.kr = 2.25 * phys.kn * mu_r2 * r**2
