@@ -73,6 +73,17 @@ def check_params(params, specs):
     return problems
 
 
+def loose_sphere_spin_energy_j():
+    """Rotational kinetic energy (J) of the dynamic spheres that belong to no clump."""
+    spin = 0.0
+    for b in O.bodies:
+        if b is None or not b.dynamic or b.isClumpMember or not isinstance(b.shape, Sphere):
+            continue
+        w = b.state.angVel
+        spin += 0.5 * b.state.inertia[0] * w.dot(w)
+    return spin
+
+
 class RigRun:
     """One run of a rig: reads params, times the run, writes the result atomically."""
 
@@ -94,10 +105,19 @@ class RigRun:
         self.energy = []  # (t_s, kinetic_energy_J)
 
     def sample_energy(self):
+        """Record YADE's total kinetic energy (J); return the energy the settling criteria use.
+
+        That is the total, or with ``settle_energy = "moving"`` the total less the spin energy
+        of loose spheres (1/2 I w.w): a sphere's rotation about its centre moves no material,
+        and without twisting resistance a sphere on the plate spins for ever. Without loose
+        spheres (rods, clusters) the two are the same number.
+        """
         ke = utils.kineticEnergy()
         if not math.isfinite(ke):
             abort("diverged: kinetic energy is %r at t=%.4g s (step %d)" % (ke, O.time, O.iter), EXIT_DIVERGED)
         self.energy.append((O.time, ke))
+        if self.p.get("settle_energy", "total") == "moving":
+            return ke - loose_sphere_spin_energy_j()
         return ke
 
     def write_raw(self, particles=None):

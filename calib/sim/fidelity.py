@@ -26,10 +26,12 @@ _PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "cylinder_lift": {
         # the same amount of material at every fidelity (the pile's angle depends on it);
         # quick and default soften the straw and lengthen the step; quick also takes the step
-        # from the rods' inertia (timestep_basis clump: 18 % fewer steps, README "Fidelity and speed")
-        "quick": {"particle_count": 150, "stiffness_scale": 0.03, "timestep_fraction": 0.6, "timestep_basis": "clump"},
-        "default": {"particle_count": 150, "stiffness_scale": 0.1, "timestep_fraction": 0.5},
-        "fine": {"particle_count": 150, "stiffness_scale": 1.0, "timestep_fraction": 0.4},
+        # from the rods' inertia (timestep_basis clump: 18 % fewer steps, README "Fidelity and speed");
+        # every preset settles on the energy that moves material (a sphere pile's spin never stops)
+        "quick": {"particle_count": 150, "stiffness_scale": 0.03, "timestep_fraction": 0.6, "timestep_basis": "clump",
+                  "settle_energy": "moving"},
+        "default": {"particle_count": 150, "stiffness_scale": 0.1, "timestep_fraction": 0.5, "settle_energy": "moving"},
+        "fine": {"particle_count": 150, "stiffness_scale": 1.0, "timestep_fraction": 0.4, "settle_energy": "moving"},
     },
     "drop": {
         "quick": {"timestep_fraction": 0.5},

@@ -62,9 +62,11 @@ LIFT = {
     "stiffness_scale": 0.01,
     "timestep_fraction": 0.6,
     "max_sim_time_s": 2.0,
-    # YADE's own step, as when the cases were simulated (the quick lift preset now takes the
-    # clump step): the committed cache holds these runs
+    # YADE's own step and the total kinetic energy, as when the cases were simulated (the
+    # lift presets now take the clump step and settle on the moving energy): the committed
+    # cache holds these runs
     "timestep_basis": "sphere",
+    "settle_energy": "total",
 }
 DRUM = {
     "drum_diameter_m": 0.06,
