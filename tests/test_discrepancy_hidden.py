@@ -122,8 +122,8 @@ def test_cached_run_reproduces_in_yade(tmp_path):
         r = stored["request"]
         request = Request(r["params"], Condition(r["condition"]["id"], r["condition"]["rig"], r["condition"]["variables"]),
                           r["seed"])
-        if r["condition"]["rig"] == "cylinder_lift" and r["condition"]["variables"]["moisture_pct"] > 0 \
-                and request_hash(request, key) == path.stem:
+        if request_hash(request, key) == path.stem and r["condition"]["rig"] == "cylinder_lift" \
+                and r["condition"]["variables"].get("moisture_pct", 0.0) > 0:
             break
     else:
         pytest.fail("no cached wet cylinder lift of the cohesion case")

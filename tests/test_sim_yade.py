@@ -90,6 +90,25 @@ def test_straw_rods_stand_steeper_than_spheres_of_equal_volume(tmp_path):
     assert rods["repose_angle_deg"] > spheres["repose_angle_deg"] + 3.0, (rods, spheres)
 
 
+def test_a_sphere_pile_settles_on_the_energy_that_moves_material(tmp_path):
+    """Loose spheres keep spinning about the vertical (no twisting resistance): on YADE's total
+    kinetic energy a sphere pile runs to its time limit; without the spheres' spin it settles."""
+    spheres = dict(shape="sphere", sphere_radius_m=0.002, particle_count=120, cylinder_radius_m=0.012,
+                   max_sim_time_s=1.2, seed=1)
+    total = lift(tmp_path, "total", settle_energy="total", **spheres)
+    moving = lift(tmp_path, "moving", settle_energy="moving", **spheres)
+    assert total["stop_reason"] == "time_limit" and total["sim_time_s"] >= 1.2
+    assert moving["stop_reason"] == "settled" and moving["sim_time_s"] < 1.1
+
+
+def test_rods_settle_alike_on_either_energy(tmp_path):
+    """Without loose spheres the moving energy is the total: the same run, step for step."""
+    a = lift(tmp_path, "rods-total", settle_energy="total", particle_count=25, seed=2)
+    b = lift(tmp_path, "rods-moving", settle_energy="moving", particle_count=25, seed=2)
+    assert a["stop_reason"] == b["stop_reason"] == "settled"
+    assert a["steps"] == b["steps"] and a["repose_angle_deg"] == b["repose_angle_deg"]
+
+
 def test_same_params_and_seed_give_identical_results(tmp_path):
     """Determinism: two runs with the same params and seed give identical metrics."""
     params = resolve_params("cylinder_lift", overrides=dict(TINY_LIFT, particle_count=25))
