@@ -171,46 +171,40 @@ def run(ctx: RunContext) -> dict[str, Any]:
             raise CampaignError(f"ascent: the relative error rises from the first step ({table}) and the rig does not "
                                 "allow a step behind it: the target is within one step of the start; use a smaller "
                                 "[ascent] step or start = \"centre\"")
-        # the target lies between the start and step 2, and nothing behind the start is valid
-        # (a coefficient at its bound): the response surface spans steps 1 and 2
-        levels = [{"name": f.name, "low": min(a, b), "high": max(a, b)}
-                  for f, a, b in ((f, outcomes[0].point.values[f.name], outcomes[1].point.values[f.name]) for f in factors)]
-        return write_decision(
-            layout, STAGE,
-            decision="span the response surface from step 1 to step 2",
-            reason=(f"the response crosses the target {target:g} between steps 1 and 2 and is closest at step 1 "
-                    f"({errors[0]:.2f}%); no step behind the start is valid for the rig, so steps 1 and 2 give "
-                    f"the -1 and +1 levels and the centre lies halfway ({table})"),
-            inputs=hashes,
-            outputs=[path_csv],
-            direction=direction,
-            predicted_start_response=predicted,
-            best_step=first,
-            best_relative_error_percent=errors[0],
-            centre={lv["name"]: tidy(0.5 * (lv["low"] + lv["high"])) for lv in levels},
-            rsm_factors=levels,
-            selected=selected,
-        )
-    best = turn + first
-    if len(responses) > turn + 1 and (responses[turn] - target) * (responses[turn + 1] - target) <= 0:
-        after = f"the response crosses the target between steps {best} and {best + 1}"
-    elif len(responses) > turn + 1:
-        after = f"rises from step {best + 1} ({errors[turn + 1]:.2f}%) on"
+        # the target lies between the path's first two steps and no step behind them is run
+        # (a coefficient at its bound): the response surface spans those two steps
+        best, best_error = first, errors[0]
+        levels = factors_around_run(factors, np.vstack([path[0], 0.5 * (path[0] + path[1]), path[1]]), 1)
+        behind = "is not valid for the rig" if first == 1 else "was not tried"
+        decision = f"span the response surface from step {best} to step {best + 1}"
+        reason = (f"the response crosses the target {target:g} between steps {best} and {best + 1} and is closest at "
+                  f"step {best} ({best_error:.2f}%); a step behind it {behind}, so steps {best} and {best + 1} give "
+                  f"the -1 and +1 levels and the centre lies halfway ({table})")
+        centre = {f.name: tidy(f.centre) for f in levels}
     else:
-        after = f"the response crossed the target between steps {best - 1} and {best}"
-    levels = factors_around_run(factors, path[: turn + 2], turn)
+        best, best_error = turn + first, errors[turn]
+        if len(responses) > turn + 1 and (responses[turn] - target) * (responses[turn + 1] - target) <= 0:
+            after = f"the response crosses the target between steps {best} and {best + 1}"
+        elif len(responses) > turn + 1:
+            after = f"rises from step {best + 1} ({errors[turn + 1]:.2f}%) on"
+        else:
+            after = f"the response crossed the target between steps {best - 1} and {best}"
+        levels = factors_around_run(factors, path[: turn + 2], turn)
+        decision = f"centre the response surface on step {best}"
+        reason = (f"relative error to {target:g} is smallest at step {best} ({best_error:.2f}%) and {after}; "
+                  f"steps {best - 1} and {best + 1} give the -1 and +1 levels ({table})")
+        centre = {f.name: outcomes[turn].point.values[f.name] for f in factors}
     return write_decision(
         layout, STAGE,
-        decision=f"centre the response surface on step {best}",
-        reason=(f"relative error to {target:g} is smallest at step {best} ({errors[turn]:.2f}%) and {after}; "
-                f"steps {best - 1} and {best + 1} give the -1 and +1 levels ({table})"),
+        decision=decision,
+        reason=reason,
         inputs=hashes,
         outputs=[path_csv],
         direction=direction,
         predicted_start_response=predicted,
         best_step=best,
-        best_relative_error_percent=errors[turn],
-        centre={f.name: outcomes[turn].point.values[f.name] for f in factors},
+        best_relative_error_percent=best_error,
+        centre=centre,
         rsm_factors=[{"name": f.name, "low": f.low, "high": f.high} for f in levels],
         selected=selected,
     )
