@@ -76,11 +76,10 @@ def check_params(params, specs):
 def loose_sphere_spin_energy_j():
     """Rotational kinetic energy (J) of the dynamic spheres that belong to no clump."""
     spin = 0.0
-    for b in O.bodies:
-        if b is None or not b.dynamic or b.isClumpMember or not isinstance(b.shape, Sphere):
-            continue
-        w = b.state.angVel
-        spin += 0.5 * b.state.inertia[0] * w.dot(w)
+    for b in dynamic_bodies():
+        if isinstance(b.shape, Sphere):
+            w = b.state.angVel
+            spin += 0.5 * b.state.inertia[0] * w.dot(w)
     return spin
 
 
