@@ -163,3 +163,16 @@ def test_public_surface_is_pinned():
         "export_batch", "format_status", "load_study", "make_backend", "open_study", "point_seed", "run_campaign",
         "study_dir_for", "study_from_mapping", "true_repose_angle"}
     assert all(hasattr(campaign, name) for name in campaign.__all__)
+
+
+def test_an_edit_to_the_rig_scripts_re_examines_every_stage(tmp_path, monkeypatch):
+    """The stage hash includes the digest of yade_scripts/: an edited script redoes the stages."""
+    copy = tmp_path / "yade_scripts"
+    shutil.copytree(Path(__file__).resolve().parents[1] / "yade_scripts", copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setenv("CALIB_YADE_SCRIPTS", str(copy))
+    before = load_study(STUDIES / "rice_straw.toml")
+    assert before.input_hashes["engine"]
+    assert load_study(STUDIES / "rice_straw.toml").stage_hash("screening") == before.stage_hash("screening")
+    (copy / "rig_common.py").write_text((copy / "rig_common.py").read_text() + "\n# an edit\n")
+    after = load_study(STUDIES / "rice_straw.toml")
+    assert all(after.stage_hash(s) != before.stage_hash(s) for s in ("screening", "ascent", "rsm", "validation"))

@@ -4,20 +4,24 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import stat
 import sys
 import textwrap
+from pathlib import Path
 
 import pytest
 
 from calib.errors import SimulationError, YadeNotFoundError
+from calib.sim.engine import engine_files, engine_fingerprint
 from calib.sim.params import resolve_params
-from calib.sim.runner import run_rig
+from calib.sim.runner import load_result, run_rig
+from calib.sim.schema import scripts_dir
 
 FAKE = textwrap.dedent(
     """\
     #!{python}
-    import json, os, sys, time
+    import hashlib, json, os, sys, time
     mode = os.environ["FAKE_MODE"]
     params_path, result_path = sys.argv[4], sys.argv[5]
     params = json.load(open(params_path))
@@ -34,9 +38,13 @@ FAKE = textwrap.dedent(
         time.sleep(3)
     if mode == "noecho":
         params = dict(params, seed=params["seed"] + 1)
+    digest = hashlib.sha256(open(sys.argv[3], "rb").read()).hexdigest()
+    if mode == "edit":
+        open(os.environ["FAKE_EDIT"], "a").write("# edited while the run ran\\n")
     open(os.path.join(os.path.dirname(result_path), "counter"), "a").write("x")
     result = dict(schema_version=1, rig="drop", params=params, seed=params["seed"], yade_version="fake",
-                  steps=10, sim_time_s=0.1, timestep_s=0.01, wall_s=0.0, stop_reason="rebounded", metrics={{}}, raw={{}})
+                  steps=10, sim_time_s=0.1, timestep_s=0.01, wall_s=0.0, stop_reason="rebounded", metrics={{}}, raw={{}},
+                  engine_files={{os.path.basename(sys.argv[3]): digest}})
     json.dump(result, open(result_path + ".tmp", "w"))
     os.replace(result_path + ".tmp", result_path)
     """
@@ -87,6 +95,63 @@ def test_changed_params_rerun(fake_yade, params, tmp_path):
     run_rig("drop", params, tmp_path / "run")
     run_rig("drop", dict(params, seed=5), tmp_path / "run")
     assert (tmp_path / "run" / "counter").read_text() == "xx"
+
+
+@pytest.fixture
+def scripts_copy(tmp_path, monkeypatch):
+    """A copy of yade_scripts/ the test may edit (the runner reads $CALIB_YADE_SCRIPTS)."""
+    copy = tmp_path / "yade_scripts"
+    shutil.copytree(scripts_dir(), copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setenv("CALIB_YADE_SCRIPTS", str(copy))
+    return copy
+
+
+def test_a_run_made_by_changed_rig_scripts_is_redone(fake_yade, params, tmp_path, scripts_copy):
+    """The params do not say which scripts ran them: the result's engine digests do."""
+    fake_yade("ok")
+    run = tmp_path / "run"
+    run_rig("drop", params, run)
+    (scripts_copy / "drum.py").write_text((scripts_copy / "drum.py").read_text() + "\n# a file drop does not load\n")
+    assert run_rig("drop", params, run).reused
+    (scripts_copy / "drop.py").write_text((scripts_copy / "drop.py").read_text() + "\n# an edit\n")
+    again = run_rig("drop", params, run)
+    assert not again.reused and (run / "counter").read_text() == "xx"
+    assert run_rig("drop", params, run).reused  # current again: it records the edited script
+
+
+def test_scripts_edited_during_a_run_are_a_clear_error(fake_yade, params, tmp_path, scripts_copy, monkeypatch):
+    """The rig records the scripts as they were when it started; an edit meanwhile leaves the
+    result stale, and the error says so (not a generic 'no valid result')."""
+    fake_yade("edit")
+    monkeypatch.setenv("FAKE_EDIT", str(scripts_copy / "drop.py"))
+    with pytest.raises(SimulationError, match="rig scripts changed while it ran"):
+        run_rig("drop", params, tmp_path / "run")
+
+
+def test_a_result_without_engine_digests_is_not_current(fake_yade, params, tmp_path):
+    """Results from before the engine was recorded (or with the field damaged) are redone."""
+    fake_yade("ok")
+    run = tmp_path / "run"
+    run_rig("drop", params, run)
+    result = json.loads((run / "result.json").read_text())
+    for damaged in (None, {}, {"../drop.py": "0" * 64}, {"drop.py": "0" * 64}, {"gone.py": result["engine_files"]["drop.py"]}):
+        (run / "result.json").write_text(json.dumps(dict(result, engine_files=damaged)))
+        assert load_result(run, "drop", params) is None, damaged
+    (run / "result.json").write_text(json.dumps(result))
+    assert load_result(run, "drop", params) == result
+
+
+def test_engine_fingerprint_follows_every_engine_file(tmp_path, scripts_copy):
+    before = engine_fingerprint()
+    assert before == engine_fingerprint(Path(__file__).resolve().parents[1] / "yade_scripts")
+    (scripts_copy / "defaults" / "drum.json").write_text((scripts_copy / "defaults" / "drum.json").read_text() + " ")
+    assert engine_fingerprint() != before
+    (scripts_copy / "notes.txt").write_text("not an engine file")
+    (scripts_copy / "__pycache__").mkdir()
+    (scripts_copy / "__pycache__" / "x.pyc").write_bytes(b"\0")
+    changed = engine_fingerprint()
+    assert {p.name for p in engine_files()} >= {"rig_common.py", "drop.py", "_numerics.json"}
+    assert "notes.txt" not in {p.name for p in engine_files()} and changed == engine_fingerprint()
 
 
 def test_crash_carries_run_dir_and_log_tail(fake_yade, params, tmp_path):
@@ -141,7 +206,7 @@ def test_run_left_by_a_killed_controller_is_waited_for_not_repeated(fake_yade, p
 def test_result_must_echo_the_params(fake_yade, params, tmp_path):
     """A result whose echoed params differ from the request is an error, not a result."""
     fake_yade("noecho")
-    with pytest.raises(SimulationError, match="without a valid result.json echoing its params"):
+    with pytest.raises(SimulationError, match="does not echo its params"):
         run_rig("drop", params, tmp_path / "run")
 
 

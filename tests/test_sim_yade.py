@@ -12,8 +12,10 @@ import pytest
 
 from calib.errors import SimulationError
 from calib.sim import simulate
+from calib.sim.engine import engine_files, engine_files_current, file_sha256
 from calib.sim.params import resolve_params
 from calib.sim.runner import run_rig
+from calib.sim.schema import scripts_dir
 
 pytestmark = pytest.mark.yade
 
@@ -153,3 +155,14 @@ def test_result_json_echoes_run_facts(tmp_path):
     assert result["steps"] > 0 and result["sim_time_s"] > 0 and result["wall_s"] >= 0
     assert result["stop_reason"] == out["stop_reason"] == "rebounded"
     assert (tmp_path / "d" / "kinetic_energy.csv").exists()
+
+
+def test_result_names_the_engine_files_the_run_loaded(tmp_path):
+    """The rig records the digests of the scripts it loaded, computed as calib computes them."""
+    simulate("drop", run_dir=tmp_path / "d", seed=1)
+    recorded = json.loads((tmp_path / "d" / "result.json").read_text())["engine_files"]
+    assert {"drop.py", "rig_common.py", "defaults/drop.json", "defaults/_contact.json", "defaults/_numerics.json"} <= set(recorded)
+    assert "drum.py" not in recorded and "defaults/drum.json" not in recorded
+    every = {p.relative_to(scripts_dir()).as_posix(): file_sha256(p) for p in engine_files()}
+    assert all(every[name] == digest for name, digest in recorded.items())
+    assert engine_files_current(recorded)

@@ -44,17 +44,46 @@ class RigAbort(Exception):
 # ---------------------------------------------------------------------------
 # 1. PARAMETERS
 # ---------------------------------------------------------------------------
+_PARAM_FILES_READ = set()  # declared-params files this run read (its engine files)
+
+
 def load_declared_params(rig):
     """The rig's declared parameter specs, with the included groups merged in."""
     folder = os.path.join(SCRIPT_DIR, "defaults")
-    with open(os.path.join(folder, rig + ".json")) as fh:
+    path = os.path.join(folder, rig + ".json")
+    with open(path) as fh:
         decl = json.load(fh)
+    _PARAM_FILES_READ.add(path)
     specs = {}
     for group in decl.get("include", []):
-        with open(os.path.join(folder, "_" + group + ".json")) as fh:
+        path = os.path.join(folder, "_" + group + ".json")
+        with open(path) as fh:
             specs.update(json.load(fh)["params"])
+        _PARAM_FILES_READ.add(path)
     specs.update(decl["params"])
     return specs
+
+
+def engine_files():
+    """``{path relative to SCRIPT_DIR: sha256}`` of the files this run loaded.
+
+    The rig script, every module imported from SCRIPT_DIR and the declared-params files
+    read. The controller (``calib/sim/engine.py``, the same digests) treats a result as
+    current only while these files are unchanged.
+    """
+    import hashlib
+
+    paths = {os.path.abspath(sys.argv[0])} | set(_PARAM_FILES_READ)
+    # by module name: ``from yade import *`` rebinds a helper's __file__ and __spec__ to yade's
+    for name in list(sys.modules):
+        path = os.path.join(SCRIPT_DIR, name + ".py")
+        if "." not in name and os.path.isfile(path):
+            paths.add(path)
+    out = {}
+    for path in sorted(paths):
+        with open(path, "rb") as fh:
+            out[os.path.relpath(path, SCRIPT_DIR).replace(os.sep, "/")] = hashlib.sha256(fh.read()).hexdigest()
+    return out
 
 
 def check_params(params, specs):
@@ -100,6 +129,7 @@ class RigRun:
         if problems:
             abort("bad params in %s: %s" % (self.params_path, "; ".join(problems)), EXIT_BAD_PARAMS)
         self.p = self.params
+        self.engine_at_start = engine_files()  # the code as loaded (a later edit does not count)
         self.rng = np.random.default_rng(int(self.p["seed"]))
         self.energy = []  # (t_s, kinetic_energy_J)
 
@@ -159,6 +189,7 @@ class RigRun:
             "stop_reason": stop_reason,
             "metrics": metrics,
             "raw": raw,
+            "engine_files": dict(engine_files(), **self.engine_at_start),
         }
         result.update(counts or {})
         tmp = self.result_path + ".tmp"

@@ -42,7 +42,10 @@ files, ``inputs`` holds ``"study.json#<stage>"``: the SHA-256 of the part of the
 the stage depends on. A stage is done exactly when its ``decision.json`` exists, its inputs
 hash as recorded and its outputs are unchanged; it reads only earlier stages' files, so
 changing an upstream stage invalidates every stage after it. A run is done exactly when its
-``runs/<run_id>/result.json`` is valid (the index only mirrors that).
+``runs/<run_id>/result.json`` is valid and its recorded engine files are unchanged
+(:mod:`calib.sim.engine`; the index only mirrors that). The study's part of a stage's hash
+includes the digest of every engine file, so an edit to ``yade_scripts/`` re-examines every
+stage.
 """
 
 from __future__ import annotations

@@ -344,6 +344,7 @@ class Study:
         common["study"] = {"seed": self.seed}
         common["material_sha256"] = self.input_hashes.get("material", "")
         common["rig_params_sha256"] = self.input_hashes.get("rig_params", "")
+        common["engine_sha256"] = self.input_hashes.get("engine", "")
         if stage != "screening":
             common["target"] = {"response": self.target.response, "value": self.target.value}
         common[stage] = data[stage] if stage in data else {}

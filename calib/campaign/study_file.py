@@ -150,6 +150,17 @@ def _check_against_rig(study: s.Study) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+def _engine_hash(study: s.Study) -> str:
+    """The digest of the YADE rig scripts (``calib.sim.engine``): an edit re-examines the stages.
+
+    Empty for the stand-in rig, which runs no script.
+    """
+    from calib.campaign.fake_rig import FAKE_RIG
+    from calib.sim.engine import engine_fingerprint
+
+    return "" if study.rig.name == FAKE_RIG else engine_fingerprint()
+
+
 def study_from_mapping(
     doc: Mapping, base_dir: Path, source: str = "study", input_hashes: Mapping[str, str] | None = None
 ) -> s.Study:
@@ -205,7 +216,8 @@ def study_from_mapping(
             path=str((doc.get("resolved") or {}).get("study_file") or source),
             input_hashes=hashes,
         )
-        study = replace(study, input_hashes={**study.input_hashes, "rig_params": _check_against_rig(study)})
+        study = replace(study, input_hashes={**study.input_hashes, "rig_params": _check_against_rig(study),
+                                             "engine": _engine_hash(study)})
     except StudyError as exc:
         raise StudyError(f"{source}: {exc}") from None
     return study

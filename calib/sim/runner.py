@@ -3,7 +3,8 @@
 A run directory holds ``params.json`` (the fully resolved params), ``log.txt`` (YADE's
 output), the raw files the rig writes and ``result.json``, written last and atomically by
 the rig. A run is done exactly when a valid ``result.json`` exists whose echoed params
-equal the requested ones; :func:`run_rig` then returns it without starting YADE again.
+equal the requested ones and whose engine files are unchanged (:mod:`calib.sim.engine`);
+:func:`run_rig` then returns it without starting YADE again.
 A crash, a divergence, a time-out or a result that does not echo the params raises
 :class:`~calib.errors.SimulationError` with the run directory and the log's tail.
 """
@@ -23,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from calib.errors import SimulationError, YadeNotFoundError
+from calib.sim.engine import engine_files_current
 from calib.sim.schema import scripts_dir
 
 __all__ = [
@@ -126,6 +128,8 @@ def load_result(run_dir: Path, rig: str, params: dict[str, Any]) -> dict[str, An
         return None
     if result.get("params") != params:
         return None
+    if not engine_files_current(result.get("engine_files")):
+        return None  # made by rig scripts that have changed since
     for name in result.get("raw", {}).values():
         if not (Path(run_dir) / name).exists():
             return None
@@ -240,7 +244,18 @@ def _start_and_wait(rig: str, params: dict[str, Any], run_dir: Path, timeout_s: 
         raise SimulationError(f"{rig} run failed: {reason}", run_dir, _log_tail(log))
     result = load_result(run_dir, rig, params)
     if result is None:
-        raise SimulationError(
-            f"{rig} run ended without a valid result.json echoing its params", run_dir, _log_tail(log)
-        )
+        raise SimulationError(f"{rig} run {_why_not_current(run_dir, rig, params)}", run_dir, _log_tail(log))
     return RunResult(run_dir, result)
+
+
+def _why_not_current(run_dir: Path, rig: str, params: dict[str, Any]) -> str:
+    """Why a run that exited cleanly has no current result, in one phrase."""
+    try:
+        result = json.loads((run_dir / "result.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return "ended without a valid result.json"
+    if result.get("params") != params:
+        return "ended with a result.json that does not echo its params"
+    if not engine_files_current(result.get("engine_files")):
+        return "finished, but its rig scripts changed while it ran (result.json records the old ones): run it again"
+    return "ended without a valid result.json (wrong schema, rig or missing raw files)"
