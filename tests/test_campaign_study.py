@@ -7,6 +7,7 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 from campaign_helpers import fake_study_text, write_study
 
@@ -176,3 +177,20 @@ def test_an_edit_to_the_rig_scripts_re_examines_every_stage(tmp_path, monkeypatc
     (copy / "rig_common.py").write_text((copy / "rig_common.py").read_text() + "\n# an edit\n")
     after = load_study(STUDIES / "rice_straw.toml")
     assert all(after.stage_hash(s) != before.stage_hash(s) for s in ("screening", "ascent", "rsm", "validation"))
+
+
+@pytest.mark.parametrize("name", ["soil"])
+def test_bundled_sphere_lift_studies_fill_enough_material_for_a_pile(name):
+    """Spheres fill the cylinder at least four sphere sizes deep (at a dense packing, 0.6), or
+    the lift leaves a layer with no flanks to fit: the quick preset's 150 particles (enough
+    straw rods, which pack loosely) made a soil layer 2.6 mm deep."""
+    from calib.campaign.rigs import resolve_run_params
+
+    study = load_study(STUDIES / f"{name}.toml")
+    p = resolve_run_params("cylinder_lift", study.material_file, study.rig.fidelity, study.rig.fixed, study.held_values(), 0)
+    assert p["shape"] == "sphere"
+    s_lo, s_hi = p["size_ratio_min"], p["size_ratio_max"]
+    mean_cube = (s_hi**4 - s_lo**4) / (4.0 * (s_hi - s_lo))
+    solid_m3 = p["particle_count"] * 4.0 / 3.0 * np.pi * p["sphere_radius_m"] ** 3 * mean_cube
+    depth_m = solid_m3 / (np.pi * p["cylinder_radius_m"] ** 2 * 0.6)
+    assert depth_m > 4 * 2 * p["sphere_radius_m"], f"{name}: {p['particle_count']} spheres fill {depth_m * 1e3:.1f} mm"

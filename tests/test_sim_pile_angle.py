@@ -41,5 +41,5 @@ def test_a_flat_layer_is_not_a_pile():
     """A layer without flanks is an error, not an angle."""
     rng = np.random.default_rng(5)
     pos = np.column_stack([rng.uniform(-0.1, 0.1, (2000, 2)), np.full(2000, 0.002)])
-    with pytest.raises(MeasureError, match="no pile shape"):
+    with pytest.raises(MeasureError, match=r"no pile shape\): the pile is 4\.0 mm high, 1\.0 sphere diameters .*raise particle_count"):
         silhouette_angle(pos, np.full(2000, 0.002))

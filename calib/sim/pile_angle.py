@@ -98,7 +98,12 @@ def silhouette_angle(
             r2s.append(1.0 - float((resid**2).sum()) / ss if ss > 0 else 0.0)
             angles.append(float(np.degrees(np.arctan(abs(slope)))))
     if len(angles) < n_views:
-        raise MeasureError(f"pile: only {len(angles)} of {2 * n_views} silhouette flanks could be fitted (no pile shape)")
+        height = float(top.max())
+        raise MeasureError(
+            f"pile: only {len(angles)} of {2 * n_views} silhouette flanks could be fitted (no pile shape): "
+            f"the pile is {height * 1e3:.1f} mm high, {height / width:.1f} sphere diameters "
+            f"(too little material? raise particle_count)"
+        )
     warnings = []
     if np.median(r2s) < 0.8:
         warnings.append(f"silhouette flanks fit poorly (median R² {np.median(r2s):.2f})")
