@@ -68,12 +68,14 @@ def test_rolling_friction_resists_rolling_and_grows_with_coefficient(tmp_path):
 
 
 def test_angle_rises_with_static_friction(tmp_path):
-    """Cylinder lift: three static-friction levels give a monotone rising angle."""
+    """Cylinder lift: three static-friction levels give a monotone rising angle (a pile of 60
+    short rods stops steepening above about 0.4: 16, 14 and 15 deg at 0.4, 0.8 and 1.2 over
+    seeds 1-3)."""
     def mean_angle(mu):
         runs = [lift(tmp_path, f"mu{mu}-{seed}", static_friction_pp=mu, rolling_friction_pp=0.15, particle_count=60, seed=seed) for seed in (1, 2)]
         return sum(r["repose_angle_deg"] for r in runs) / len(runs)
 
-    angles = [mean_angle(mu) for mu in (0.05, 0.4, 1.2)]
+    angles = [mean_angle(mu) for mu in (0.05, 0.2, 0.4)]
     assert angles[0] < angles[1] < angles[2], angles
 
 
@@ -96,11 +98,11 @@ def test_a_sphere_pile_settles_on_the_energy_that_moves_material(tmp_path):
     """Loose spheres keep spinning about the vertical (no twisting resistance): on YADE's total
     kinetic energy a sphere pile runs to its time limit; without the spheres' spin it settles."""
     spheres = dict(shape="sphere", sphere_radius_m=0.002, particle_count=120, cylinder_radius_m=0.012,
-                   max_sim_time_s=1.2, seed=1)
+                   max_sim_time_s=1.6, seed=1)
     total = lift(tmp_path, "total", settle_energy="total", **spheres)
     moving = lift(tmp_path, "moving", settle_energy="moving", **spheres)
-    assert total["stop_reason"] == "time_limit" and total["sim_time_s"] >= 1.2
-    assert moving["stop_reason"] == "settled" and moving["sim_time_s"] < 1.1
+    assert total["stop_reason"] == "time_limit" and total["sim_time_s"] >= 1.6
+    assert moving["stop_reason"] == "settled" and moving["sim_time_s"] < 1.4
 
 
 def test_rods_settle_alike_on_either_energy(tmp_path):
@@ -109,6 +111,42 @@ def test_rods_settle_alike_on_either_energy(tmp_path):
     b = lift(tmp_path, "rods-moving", settle_energy="moving", particle_count=25, seed=2)
     assert a["stop_reason"] == b["stop_reason"] == "settled"
     assert a["steps"] == b["steps"] and a["repose_angle_deg"] == b["repose_angle_deg"]
+
+
+def _energy_samples(run_dir):
+    rows = (run_dir / "kinetic_energy.csv").read_text().splitlines()[1:]
+    return [tuple(float(v) for v in row.split(",")) for row in rows]
+
+
+def test_settling_checks_follow_simulated_time_at_any_step(tmp_path):
+    """With energy_interval_s the energy is sampled (and rest checked) every 10 ms of simulated
+    time whatever the step; by steps (the default) a smaller step samples more often."""
+    gaps = {}
+    for frac in (0.3, 0.6):
+        lift(tmp_path, f"dt{frac}", particle_count=25, timestep_fraction=frac, energy_interval_s=0.01)
+        times = [t for t, _ in _energy_samples(tmp_path / f"dt{frac}")]
+        gaps[frac] = sorted(b - a for a, b in zip(times, times[1:], strict=False))[len(times) // 2]
+    assert gaps[0.3] == pytest.approx(0.01, rel=0.1) and gaps[0.6] == pytest.approx(0.01, rel=0.1)
+    lift(tmp_path, "steps", particle_count=25, timestep_fraction=0.3, energy_interval_s=0.0)
+    times = [t for t, _ in _energy_samples(tmp_path / "steps")]
+    assert times[1] - times[0] < 0.5 * gaps[0.3]  # 200 steps of a small rig's step
+
+
+def test_a_settle_window_waits_for_lasting_rest(tmp_path):
+    """settle_window_s: rest is the energy below its threshold over the whole window, not in one
+    sample. The fill runs the same until the first calm sample, then at least the window
+    longer; the pile stops only after a window of calm samples."""
+    window = 0.1
+    a = lift(tmp_path, "now", particle_count=25, energy_interval_s=0.01, settle_window_s=0.0)
+    b = lift(tmp_path, "window", particle_count=25, energy_interval_s=0.01, settle_window_s=window)
+    fill_a = json.loads((tmp_path / "now" / "result.json").read_text())["metrics"]
+    result = json.loads((tmp_path / "window" / "result.json").read_text())
+    assert b["stop_reason"] == a["stop_reason"] == "settled"
+    assert result["metrics"]["fill_time_s"] >= fill_a["fill_time_s"] + window - 1e-9
+    threshold = result["params"]["settle_ke_ratio"] * result["metrics"]["total_mass_kg"] * 9.81 * 2 * result["params"]["sphere_radius_m"]
+    end = result["sim_time_s"]
+    last = [ke for t, ke in _energy_samples(tmp_path / "window") if t >= end - window - 1e-9]
+    assert len(last) >= 10 and max(last) < threshold
 
 
 def test_same_params_and_seed_give_identical_results(tmp_path):

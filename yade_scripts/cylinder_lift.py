@@ -61,7 +61,7 @@ def body():
     rc.set_timestep(p)
 
     e_ref = mass * rc.GRAVITY_M_S2 * size
-    chunk = int(p["energy_interval_steps"])
+    chunk = rc.check_interval_steps(p)
     limit = p["max_sim_time_s"]
     v_max = 50.0 + 10.0 * math.sqrt(2 * rc.GRAVITY_M_S2 * column)
 
@@ -75,9 +75,12 @@ def body():
         return ke
 
     # 5. SIMULATE: the fill settles, the cylinder lifts, the pile settles
+    fill_calm = rc.Calm(p["settle_window_s"])
+
     def fill_tick():
         ke = check()
-        return state["stop"] or O.time >= p["fill_max_time_s"] or (ke < p["settle_ke_ratio"] * e_ref and O.time > 0.05)
+        calm = fill_calm.update(ke < p["settle_ke_ratio"] * e_ref and O.time > 0.05)
+        return state["stop"] or O.time >= p["fill_max_time_s"] or calm
 
     rc.run_until(fill_tick, chunk)
     fill_time = O.time
@@ -103,13 +106,16 @@ def body():
     lift.dead = True
     clear_time = O.time
 
+    pile_calm = rc.Calm(p["settle_window_s"])
+
     def settle_tick():
         ke = check()
         for b in rc.dynamic_bodies():
             if math.hypot(b.state.pos[0], b.state.pos[1]) > p["plate_half_width_m"]:
                 O.bodies.erase(b.id, True)
                 state["lost"] += 1
-        if state["stop"] is None and O.time - clear_time > p["settle_min_time_s"] and ke < p["settle_ke_ratio"] * e_ref:
+        calm = pile_calm.update(ke < p["settle_ke_ratio"] * e_ref)
+        if state["stop"] is None and O.time - clear_time > p["settle_min_time_s"] and calm:
             state["stop"] = "settled"
         return state["stop"] is not None
 

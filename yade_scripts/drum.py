@@ -95,7 +95,7 @@ def body():
     def sample(reach):
         return (run.rng.uniform(-r_in, r_in), run.rng.uniform(-L / 2.0, L / 2.0), run.rng.uniform(bed["z"], r_in))
 
-    chunk = int(p["energy_interval_steps"])
+    chunk = None  # set with the time step (rc.check_interval_steps)
     v_max = 50.0 + 10.0 * math.sqrt(2 * rc.GRAVITY_M_S2 * 2 * R) + omega * R
     flags = {"stop": None, "lost": 0}
     remaining = list(range(len(items)))
@@ -118,11 +118,13 @@ def body():
         """Run until the bed is at rest (or fill_round_time_s has passed)."""
         e_ref = rc.total_mass() * rc.GRAVITY_M_S2 * d_mean
         t_start = O.time
+        bed_calm = rc.Calm(p["settle_window_s"])
 
         def settle_tick():
             ke = check()
             waited = O.time - t_start
-            return flags["stop"] or waited >= p["fill_round_time_s"] or (ke < p["settle_ke_ratio"] * e_ref and waited > 0.05)
+            calm = bed_calm.update(ke < p["settle_ke_ratio"] * e_ref and waited > 0.05)
+            return flags["stop"] or waited >= p["fill_round_time_s"] or calm
 
         rc.run_until(settle_tick, chunk)
 
@@ -143,6 +145,7 @@ def body():
             O.engines = rc.standard_engines(contact, ref_radius, extra=[spin], damping=p["fill_damping"])
             fl.keep_walls_apart(drum_ids)
             rc.set_timestep(p)
+            chunk = rc.check_interval_steps(p)
         settle()
         rec = rc.sphere_records()
         bed["z"] = float(np.percentile(rec["positions"][:, 2] + rec["radii"], 90.0)) + gap

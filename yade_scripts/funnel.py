@@ -104,7 +104,7 @@ def body():
     rc.set_timestep(p)
 
     e_ref = mass * rc.GRAVITY_M_S2 * d_mean
-    chunk = int(p["energy_interval_steps"])
+    chunk = rc.check_interval_steps(p)
     v_max = 50.0 + 10.0 * math.sqrt(2 * rc.GRAVITY_M_S2 * fill_top)
     flags = {"stop": None, "lost": 0, "opened": None, "last_exit": None, "out": 0, "empty_at": None}
 
@@ -116,9 +116,12 @@ def body():
         return fl.translational_energy(rc.dynamic_bodies())
 
     # 5. SIMULATE: the fill settles, the plug opens, the material discharges and settles
+    fill_calm = rc.Calm(p["settle_window_s"])
+
     def fill_tick():
         ke = check()
-        return flags["stop"] or O.time >= p["fill_max_time_s"] or (ke < p["settle_ke_ratio"] * e_ref and O.time > 0.05)
+        calm = fill_calm.update(ke < p["settle_ke_ratio"] * e_ref and O.time > 0.05)
+        return flags["stop"] or O.time >= p["fill_max_time_s"] or calm
 
     rc.run_until(fill_tick, chunk)
     fill_time = O.time
@@ -148,8 +151,11 @@ def body():
                     heap_top = max(heap_top, x[2] + b.shape.radius)
         return out + flags["lost"], inside, heap_top
 
+    pile_calm = rc.Calm(p["settle_window_s"])
+
     def flow_tick():
         ke = check()
+        calm = pile_calm.update(ke < p["settle_ke_ratio"] * e_ref)
         out, inside, heap_top = census()
         if out > flags["out"]:
             flags["out"], flags["last_exit"] = out, O.time
@@ -158,7 +164,7 @@ def body():
         if inside == 0:
             if flags["empty_at"] is None:
                 flags["empty_at"] = O.time
-            if O.time - flags["empty_at"] > p["settle_min_time_s"] and ke < p["settle_ke_ratio"] * e_ref:
+            if O.time - flags["empty_at"] > p["settle_min_time_s"] and calm:
                 flags["stop"] = "settled"
         elif O.time - flags["last_exit"] > p["clog_time_s"]:
             flags["stop"] = "heap_reached_outlet" if heap_top > z_out - 2.0 * ref_radius else "clogged"

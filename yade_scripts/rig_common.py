@@ -385,6 +385,40 @@ def standard_engines(contact, ref_radius_m, extra=(), damping=0.0):
     ] + list(extra)
 
 
+def check_interval_steps(p):
+    """Steps between two energy samples and stop checks of a pile rig.
+
+    ``energy_interval_s > 0``: that much simulated time (at least one step), so a stiff, fine
+    run checks its settling criteria at the same moments as a soft, quick one; 0: every
+    ``energy_interval_steps`` steps (10x more often in time at a 10x smaller step).
+    """
+    interval_s = float(p.get("energy_interval_s", 0.0))
+    if interval_s > 0.0:
+        return max(1, int(round(interval_s / O.dt)))
+    return int(p["energy_interval_steps"])
+
+
+class Calm:
+    """Whether a kinetic energy has stayed below its threshold for ``settle_window_s``.
+
+    ``update(below)`` takes whether the latest sample is below the threshold and says whether
+    every sample over the last ``window_s`` of simulated time was. With a window of 0 the
+    latest sample alone decides (a momentary lull in a collapse counts as rest).
+    """
+
+    def __init__(self, window_s):
+        self.window_s = float(window_s)
+        self.since = None
+
+    def update(self, below):
+        if not below:
+            self.since = None
+            return False
+        if self.since is None:
+            self.since = O.time
+        return O.time - self.since >= self.window_s
+
+
 def run_until(tick, period_steps, max_steps=10**12):
     """Run, calling ``tick()`` every ``period_steps`` steps, until it returns True.
 

@@ -62,11 +62,13 @@ LIFT = {
     "stiffness_scale": 0.01,
     "timestep_fraction": 0.6,
     "max_sim_time_s": 2.0,
-    # YADE's own step and the total kinetic energy, as when the cases were simulated (the
-    # lift presets now take the clump step and settle on the moving energy): the committed
-    # cache holds these runs
+    # YADE's own step, the total kinetic energy and rest checked every 200 steps in one
+    # sample, as when the cases were simulated (the lift presets now take the clump step,
+    # settle on the moving energy over a 0.1 s window): the committed cache holds these runs
     "timestep_basis": "sphere",
     "settle_energy": "total",
+    "energy_interval_s": 0.0,
+    "settle_window_s": 0.0,
 }
 DRUM = {
     "drum_diameter_m": 0.06,
