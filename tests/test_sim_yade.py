@@ -80,8 +80,14 @@ def test_angle_rises_with_static_friction(tmp_path):
 
 
 def test_angle_rises_with_rolling_friction(tmp_path):
-    """Cylinder lift: three rolling-friction levels give a monotone rising angle."""
-    angles = [lift(tmp_path, f"mur{mu}", rolling_friction_pp=mu, rolling_friction_pw=mu)["repose_angle_deg"] for mu in (0.0, 0.1, 0.3)]
+    """Cylinder lift: three rolling-friction levels give a monotone rising angle (mean of two
+    seeds). Not from 0: without rolling resistance the rods roll like logs and this tiny pile
+    took 9-11 s to come to rest (0.9-1.5 s from 0.05 up), at 10-27 deg."""
+    def mean_angle(mu):
+        runs = [lift(tmp_path, f"mur{mu}-{seed}", rolling_friction_pp=mu, rolling_friction_pw=mu, seed=seed) for seed in (1, 2)]
+        return sum(r["repose_angle_deg"] for r in runs) / len(runs)
+
+    angles = [mean_angle(mu) for mu in (0.05, 0.15, 0.3)]
     assert angles[0] < angles[1] < angles[2], angles
 
 

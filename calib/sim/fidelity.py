@@ -22,8 +22,9 @@ __all__ = ["FIDELITIES", "fidelity_params"]
 
 FIDELITIES = ("quick", "default", "fine")
 
-#: rest is 0.1 s of simulated time with the energy below its threshold, sampled every 10 ms
-_CALM: dict[str, Any] = {"energy_interval_s": 0.01, "settle_window_s": 0.1}
+#: rest is 0.06 s of simulated time with the energy below its threshold, sampled every 20 ms
+#: (about the old 200-step interval of a quick lift; a 10 ms / 0.1 s pair cost 13 % more steps)
+_CALM: dict[str, Any] = {"energy_interval_s": 0.02, "settle_window_s": 0.06}
 
 _PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "cylinder_lift": {
@@ -31,7 +32,7 @@ _PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         # quick and default soften the straw and lengthen the step; quick also takes the step
         # from the rods' inertia (timestep_basis clump: 18 % fewer steps, README "Fidelity and speed");
         # every preset settles on the energy that moves material (a sphere pile's spin never stops),
-        # checked every 10 ms of simulated time at every step and only after 0.1 s of calm
+        # checked every 20 ms of simulated time at every step and only after 0.06 s of calm
         # (checked every 200 steps, a fine run looked 10x more often and stopped its fill and its
         # pile at the first lull: README "Fidelity and speed")
         "quick": {"particle_count": 150, "stiffness_scale": 0.03, "timestep_fraction": 0.6, "timestep_basis": "clump",
