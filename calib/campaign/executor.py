@@ -18,12 +18,9 @@ Ctrl-C stops the backend's runs, marks their rows ``interrupted`` and re-raises.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
-import signal
-import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -34,6 +31,7 @@ from calib.campaign.rigs import RunTask, finished_result, now_utc, resolve_run_p
 from calib.campaign.store import RunStore
 from calib.campaign.study import Study
 from calib.errors import CalibError, CampaignError, SimulationError
+from calib.interrupts import interrupt_at_safe_points
 
 __all__ = ["PointOutcome", "RunContext", "RunPoint", "point_seed", "run_points"]
 
@@ -87,27 +85,6 @@ class RunContext:
     def params(self, values: dict[str, float], seed: int) -> dict[str, Any]:
         rig = self.study.rig
         return resolve_run_params(rig.name, self.study.material_file, rig.fidelity, rig.fixed, values, seed)
-
-
-@contextlib.contextmanager
-def interrupt_at_safe_points() -> Iterator[Callable[[], bool]]:
-    """While runs are in flight, Ctrl-C sets a flag the loop checks instead of raising anywhere.
-
-    A KeyboardInterrupt raised wherever the main thread happens to be can land between a
-    lock's acquire and its ``try`` (the progress bar's, a logging handler's): the cleanup that
-    follows then waits for that lock forever (``calib run`` hung after Ctrl-C, now and then).
-    Yields a function telling whether Ctrl-C was pressed; the caller raises KeyboardInterrupt
-    at a point of its choosing. Outside the main thread (no signals there) it never fires.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield lambda: False
-        return
-    pressed = threading.Event()
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: pressed.set())
-    try:
-        yield pressed.is_set
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 def run_points(ctx: RunContext, stage: str, points: list[RunPoint], *, require_all: bool = True) -> list[PointOutcome]:

@@ -7,6 +7,8 @@ import json
 import sys
 from pathlib import Path
 
+from calib.errors import ParamError, SimulationError
+
 __all__ = ["register", "run"]
 
 
@@ -19,15 +21,21 @@ def register(sub: argparse._SubParsersAction) -> None:
             "the measured figures: the angle of repose for angle rigs (for the drum the dynamic angle, with "
             "its sd over time and the Froude number; a clogged funnel gives none), restitution / sliding "
             "onset / rolling deceleration for the micro-rigs, bending stiffness against beam theory and "
-            "broken bonds for bending. A run whose valid result already exists in --out is reused."
+            "broken bonds for bending. A run whose valid result already exists in --out is reused. "
+            "With --seeds the same parameters run once per seed (in parallel) and every figure is "
+            "summarised: mean, sd, standard error and 95%% confidence half-width; one simulated pile is "
+            "one draw (rice straw scatters 4-5 degrees between seeds)."
         ),
     )
     p.add_argument("rig", help="rig name")
     p.add_argument("--material", type=Path, help="material file (data/materials/*.toml)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help="set one rig parameter (SI units; repeatable)")
     p.add_argument("--fidelity", default="default", choices=["quick", "default", "fine"], help="fidelity preset (particle count, stiffness scaling)")
-    p.add_argument("--seed", type=int, help="random seed")
-    p.add_argument("--out", type=Path, help="run directory (default runs/<rig>/<run id>)")
+    seeds = p.add_mutually_exclusive_group()
+    seeds.add_argument("--seed", type=int, help="random seed")
+    seeds.add_argument("--seeds", metavar="LIST", help="run once per seed and summarise, e.g. 1-5 or 1,2,7")
+    p.add_argument("--workers", type=int, help="with --seeds: runs in parallel (default one per core)")
+    p.add_argument("--out", type=Path, help="run directory (default runs/<rig>/<run id>; with --seeds, OUT/seed-N)")
     p.add_argument("--timeout", type=float, default=3600.0, help="wall-time limit in seconds (default 3600)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--list-params", action="store_true", help="print the rig's parameters with defaults and exit")
@@ -46,11 +54,58 @@ def run(args: argparse.Namespace) -> int:
         return 0
     material = load_material(args.material) if args.material else None
     overrides = dict(parse_assignment(a) for a in args.overrides)
+    if args.seeds is not None:
+        return _run_seeds(args, material, overrides)
+    if args.workers is not None:
+        raise ParamError("--workers: only with --seeds (one run uses one core)")
     outcome = simulate(args.rig, material=material, fidelity=args.fidelity, overrides=overrides, seed=args.seed, run_dir=args.out, timeout_s=args.timeout)
     if args.json:
         json.dump(outcome, sys.stdout, sort_keys=True)
         sys.stdout.write("\n")
     else:
         for key in sorted(outcome):
-            print(f"{key:34s} {outcome[key]}")
+            print(f"{key:36s} {outcome[key]}")
     return 0
+
+
+def _run_seeds(args: argparse.Namespace, material, overrides: dict) -> int:
+    from calib.sim.replicates import headline_figure, parse_seeds, simulate_seeds
+
+    seeds = parse_seeds(args.seeds)
+    report = simulate_seeds(args.rig, seeds, material=material, fidelity=args.fidelity, overrides=overrides,
+                            out_dir=args.out, timeout_s=args.timeout, workers=args.workers)
+    if args.json:
+        json.dump(report, sys.stdout, sort_keys=True)
+        sys.stdout.write("\n")
+    else:
+        _print_seeds(report, headline_figure(report["runs"][0]) if report["runs"] else None)
+    if report["failures"]:
+        first = report["failures"][0]
+        raise SimulationError(
+            f"{len(report['failures'])} of {len(seeds)} seeds failed (first: seed {first['seed']}: {first['error']}); "
+            "the finished runs are kept and reused when you run the same command again"
+        )
+    return 0
+
+
+def _print_seeds(report: dict, headline: str | None) -> None:
+    runs = report["runs"]
+    print(f"{report['rig']} ({report['fidelity']}), {len(report['seeds'])} seeds, {report['workers']} parallel")
+    name = headline or "figure"
+    print(f"{'seed':>6s} {name:>22s} {'wall_s':>8s} {'steps':>9s}  {'stop':10s} run")
+    for r in runs:
+        value = r.get(headline) if headline else None
+        shown = f"{value:.4g}" if isinstance(value, (int, float)) else "-"
+        print(f"{r['seed']:>6d} {shown:>22s} {r['wall_s']:>8.1f} {r['steps']:>9d}  {r['stop_reason']:10s} {r['run_dir']}")
+        for w in r.get("warnings") or []:
+            print(f"{'':>6s} warning: {w}")
+    for f in report["failures"]:
+        print(f"{f['seed']:>6d} failed: {f['error']}")
+    if not report["summary"]:
+        return
+    print()
+    print(f"{'figure':36s} {'n':>3s} {'mean':>11s} {'sd':>11s} {'se':>11s} {'95% CI +-':>11s} {'min':>11s} {'max':>11s}")
+    for key, s in report["summary"].items():
+        cells = [s[k] for k in ("mean", "sd", "se", "ci95_half_width", "min", "max")]
+        text = " ".join(f"{c:>11.5g}" if c is not None else f"{'-':>11s}" for c in cells)
+        print(f"{key:36s} {s['n']:>3d} {text}")
