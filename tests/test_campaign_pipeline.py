@@ -305,3 +305,42 @@ def test_one_campaign_per_study_folder(tmp_path):
         fcntl.flock(held, fcntl.LOCK_EX)
         with pytest.raises(CampaignError, match="another 'calib run' is working on this study folder"):
             run_campaign(study, out, backend="inline")
+
+
+def test_replicated_response_surface_reuses_its_first_copy_and_gains_pure_error(tmp_path):
+    """[rsm] replicates = 2: the BBD runs twice (new seeds); the first copy is the runs already made."""
+    study = load_study(write_study(tmp_path, fake_study_text()))
+    out = tmp_path / "out"
+    run_campaign(study, out, backend="inline")
+    single = pd.read_csv(out / "stages/rsm/design.csv")
+    before = _executions(out)
+    twice = load_study(write_study(tmp_path, fake_study_text().replace("center_points = 3", "center_points = 3\nreplicates = 2"), "b.toml"))
+    run_campaign(twice, out, backend="inline")
+    table = pd.read_csv(out / "stages/rsm/design.csv")
+    assert len(table) == 2 * len(single) == 30
+    assert table["std_order"].tolist() == single["std_order"].tolist() * 2
+    assert table["run_id"].iloc[:15].tolist() == single["run_id"].tolist()  # the first copy is reused
+    assert table["run_id"].nunique() == 30  # every replicate is its own run (seed)
+    new = len(_executions(out)) - len(before)
+    assert all(v == 1 for v in _executions(out).values()) and 15 <= new <= 15 + 9  # + validation of a new optimum
+    fit = json.loads((out / "stages/rsm/fit.json").read_text())
+    pure = next(r for r in fit["anova"] if r["source"] == "Pure Error")
+    assert pure["df"] == 30 - 13  # 13 distinct settings of a 3-factor BBD
+
+
+@pytest.mark.parametrize("value", ["0", "2.5", "true", "21"])
+def test_replicates_must_be_a_small_whole_number(tmp_path, value):
+    from calib.errors import StudyError
+
+    text = fake_study_text(extra=f"\n[screening]\nreplicates = {value}\n")
+    with pytest.raises(StudyError, match=r"\[screening\] replicates"):
+        load_study(write_study(tmp_path, text))
+
+
+def test_replicated_screening_runs_the_plackett_burman_twice(tmp_path):
+    from calib.campaign.stages.screening import design
+
+    study = load_study(write_study(tmp_path, fake_study_text(extra="\n[screening]\nreplicates = 2\n")))
+    table, dummies = design(study)
+    assert len(table) == 24 and len(dummies) == 5
+    assert (table.iloc[:12][study.factor_names].to_numpy() == table.iloc[12:][study.factor_names].to_numpy()).all()

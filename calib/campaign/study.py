@@ -115,6 +115,15 @@ class TargetSpec:
         return "angle" in self.response and self.response.endswith("_deg")
 
 
+_MAX_REPLICATES = 20
+_REPLICATES_RULE = (f"must be a whole number of runs of every design row, 1 to {_MAX_REPLICATES} "
+                    "(each replicate is another seed: another pile)")
+
+
+def _replicates_ok(value) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and 1 <= value <= _MAX_REPLICATES
+
+
 @dataclass(frozen=True)
 class ScreeningOptions:
     """Plackett-Burman (or full factorial) screening and the rule selecting the factors."""
@@ -126,8 +135,10 @@ class ScreeningOptions:
     top_k: int = 0
     min_factors: int = 3
     max_factors: int = 4
+    replicates: int = 1
 
     def __post_init__(self) -> None:
+        _need(_replicates_ok(self.replicates), "[screening] replicates", _REPLICATES_RULE)
         _need(self.design in ("plackett_burman", "factorial"), "[screening] design",
               f"{self.design!r} is not one of plackett_burman, factorial")
         _need(self.runs in (12, 20, 24), "[screening] runs", f"Plackett-Burman designs have 12, 20 or 24 runs, not {self.runs}")
@@ -168,8 +179,10 @@ class RsmOptions:
     model: str = "quadratic"
     reduce: bool = False
     alpha: float = 0.05
+    replicates: int = 1
 
     def __post_init__(self) -> None:
+        _need(_replicates_ok(self.replicates), "[rsm] replicates", _REPLICATES_RULE)
         _need(self.design in ("bbd", "ccd"), "[rsm] design", f"{self.design!r} is not bbd or ccd")
         _need(self.center_points >= 1, "[rsm] center_points", "must be 1 or more (the centre run)")
         _need(self.ccd_kind in ("circumscribed", "inscribed", "face-centred"), "[rsm] ccd_kind",

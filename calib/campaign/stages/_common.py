@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from calib.campaign.executor import PointOutcome, RunPoint
 from calib.campaign.study import Study
 
-__all__ = ["add_outcomes", "points_from_rows", "relative_error_percent", "tidy", "values_with"]
+__all__ = ["add_outcomes", "points_from_rows", "relative_error_percent", "replicated_table", "tidy", "values_with"]
 
 
 def tidy(value: float) -> float:
@@ -33,6 +33,23 @@ def points_from_rows(study: Study, rows: Sequence[dict[str, float]], prefix: str
         seen[key] = replicate + 1
         points.append(RunPoint(f"{prefix}-{i:02d}", values, replicate))
     return points
+
+
+def replicated_table(coded, replicates: int, make_table):
+    """The run table of a coded design run ``replicates`` times: the whole design, then again.
+
+    ``make_table(coded)`` builds the table of one copy. The copies keep the design's
+    ``std_order``; ``run`` counts on. The first copy's rows are the unreplicated design's
+    (same points, same seeds), so raising ``replicates`` reuses the runs already made.
+    """
+    import numpy as np
+
+    one = make_table(coded)
+    if replicates == 1:
+        return one
+    table = make_table(np.tile(np.asarray(coded, dtype=float), (replicates, 1)))
+    table["std_order"] = np.tile(one["std_order"].to_numpy(), replicates)
+    return table
 
 
 def add_outcomes(frame, outcomes: Sequence[PointOutcome], response: str):

@@ -4,6 +4,8 @@ The levels come from the ascent's decision (the best step as centre, its neighbo
 and +1) or, with the ascent skipped, from the screening ranges. The quadratic model (or the
 ``[rsm] model``) is fitted with :func:`calib.rsm.fit_response_surface`; ``fit.json`` is its
 ``to_dict()``, the ``calib fit`` contract, with the design file's hash under ``inputs``.
+With ``[rsm] replicates = K`` every design row runs K times (K seeds, K piles) and the fit
+takes every run: the replicates give the ANOVA its pure error and average the pile's scatter.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from calib.campaign.records import (
     write_frame,
     write_json,
 )
-from calib.campaign.stages._common import add_outcomes, points_from_rows, tidy
+from calib.campaign.stages._common import add_outcomes, points_from_rows, replicated_table, tidy
 
 __all__ = ["STAGE", "design", "inputs", "plan", "run"]
 
@@ -48,7 +50,7 @@ def design(ctx: RunContext):
         coded = box_behnken(len(factors), center_points=opts.center_points)
     else:
         coded = central_composite(len(factors), kind=opts.ccd_kind, alpha=opts.ccd_alpha, center_points=opts.center_points)
-    return factors, design_table(coded, factors, randomize=False)
+    return factors, replicated_table(coded, opts.replicates, lambda c: design_table(c, factors, randomize=False))
 
 
 def plan(ctx: RunContext) -> list[RunPoint]:

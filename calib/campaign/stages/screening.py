@@ -14,7 +14,7 @@ from typing import Any
 
 from calib.campaign.executor import RunContext, RunPoint, run_points
 from calib.campaign.records import input_hashes, write_decision, write_frame, write_json
-from calib.campaign.stages._common import add_outcomes, points_from_rows
+from calib.campaign.stages._common import add_outcomes, points_from_rows, replicated_table
 
 __all__ = ["STAGE", "design", "inputs", "plan", "run", "select_factors"]
 
@@ -33,7 +33,7 @@ def design(study):
     else:
         n_dummy = 0
         coded = factorial(len(factors), center_points=opts.center_points)
-    table = design_table(coded, factors, randomize=False, dummies=n_dummy)
+    table = replicated_table(coded, opts.replicates, lambda c: design_table(c, factors, randomize=False, dummies=n_dummy))
     return table, [f"dummy_{d + 1}" for d in range(n_dummy)]
 
 
