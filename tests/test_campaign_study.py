@@ -94,6 +94,24 @@ def test_stage_hash_ignores_execution_options(tmp_path):
     assert more.stage_hash("validation") != base.stage_hash("validation")
 
 
+def test_default_replicates_keep_the_stage_hashes_of_studies_from_before_the_key(tmp_path):
+    import hashlib
+
+    base = load_study(write_study(tmp_path, fake_study_text()))
+    data = base.to_dict()
+    common = {k: data[k] for k in ("study", "rig", "fixed", "factors")}
+    common["rig"] = {k: v for k, v in common["rig"].items() if k != "timeout_s"}
+    common["study"] = {"seed": base.seed}
+    for key in ("material", "rig_params", "engine"):
+        common[f"{key}_sha256"] = base.input_hashes.get(key, "")
+    common["rsm"] = {k: v for k, v in data["rsm"].items() if k != "replicates"}  # the rsm options of before
+    common["target"] = {"response": base.target.response, "value": base.target.value}
+    old = hashlib.sha256(json.dumps(common, sort_keys=True, separators=(",", ":"), default=str).encode()).hexdigest()
+    assert base.stage_hash("rsm") == old
+    twice = dataclasses.replace(base, rsm=dataclasses.replace(base.rsm, replicates=2))
+    assert twice.stage_hash("rsm") != base.stage_hash("rsm") and twice.stage_hash("screening") == base.stage_hash("screening")
+
+
 BAD = [
     ("unknown key", 'fake_study_text(extra="[screening]\\nruns = 12\\nwobble = 1\\n")', "[screening] wobble: unknown key"),
     ("unknown table", 'fake_study_text(extra="[bogus]\\nx = 1\\n")', "[bogus]: unknown table"),

@@ -360,7 +360,9 @@ class Study:
         common["engine_sha256"] = self.input_hashes.get("engine", "")
         if stage != "screening":
             common["target"] = {"response": self.target.response, "value": self.target.value}
-        common[stage] = data[stage] if stage in data else {}
+        common[stage] = dict(data[stage]) if stage in data else {}
+        if common[stage].get("replicates") == 1:  # the default: the hash of a study from before the key
+            del common[stage]["replicates"]
         text = json.dumps(common, sort_keys=True, separators=(",", ":"), default=str)
         return hashlib.sha256(text.encode()).hexdigest()
 
