@@ -23,24 +23,15 @@ killed by the runner) and ``close`` frees the workers.
 
 from __future__ import annotations
 
-import os
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor
 from concurrent.futures import wait as futures_wait
 from typing import Any
 
 from calib.campaign.rigs import RunTask, execute_task
 from calib.errors import CalibError
-from calib.sim.runner import allow_runs, stop_all_runs
+from calib.sim.runner import allow_runs, default_workers, stop_all_runs
 
 __all__ = ["Backend", "DaskBackend", "InlineBackend", "LocalBackend", "make_backend"]
-
-
-def default_workers() -> int:
-    """One worker per core this process may use."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # pragma: no cover - not Linux
-        return max(1, os.cpu_count() or 1)
 
 
 class Backend:

@@ -14,7 +14,6 @@ interrupted set resumes where it stopped; Ctrl-C kills the running YADE processe
 from __future__ import annotations
 
 import math
-import os
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor
 from concurrent.futures import wait as futures_wait
 from pathlib import Path
@@ -89,13 +88,6 @@ def summarize(runs: list[dict[str, Any]]) -> dict[str, dict[str, float | int | N
     return summary
 
 
-def _default_workers() -> int:
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # pragma: no cover - not Linux
-        return max(1, os.cpu_count() or 1)
-
-
 def simulate_seeds(
     rig: str,
     seeds: list[int],
@@ -115,7 +107,7 @@ def simulate_seeds(
     """
     from calib.sim import simulate
     from calib.sim.params import resolve_params
-    from calib.sim.runner import allow_runs, stop_all_runs
+    from calib.sim.runner import allow_runs, default_workers, stop_all_runs
 
     if not seeds:
         raise ParamError("--seeds: no seeds given")
@@ -123,7 +115,7 @@ def simulate_seeds(
         raise ParamError(f"--workers: {workers} is not a positive number of parallel runs")
     resolve_params(rig, material=material, fidelity=fidelity, overrides=overrides, seed=seeds[0])
     folder = Path(out_dir) if out_dir is not None else None
-    n_workers = min(workers or _default_workers(), len(seeds))
+    n_workers = min(workers or default_workers(), len(seeds))
 
     def one(seed: int) -> dict[str, Any]:
         run_dir = folder / f"seed-{seed}" if folder is not None else None

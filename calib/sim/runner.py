@@ -28,6 +28,7 @@ from calib.sim.engine import engine_files_current
 from calib.sim.schema import scripts_dir
 
 __all__ = [
+    "default_workers",
     "RunResult", "run_id", "run_rig", "load_result", "yade_executable", "RESULT_SCHEMA_VERSION",
     "allow_runs", "stop_all_runs",
 ]
@@ -75,6 +76,14 @@ class _LiveRuns:
 
 
 _LIVE = _LiveRuns()
+
+
+def default_workers() -> int:
+    """Parallel runs for this machine: one single-thread YADE process per core this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
 
 
 def stop_all_runs() -> int:
