@@ -7,7 +7,6 @@ whether a stage must run again.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import os
@@ -16,6 +15,7 @@ from typing import Any
 
 from calib.campaign.layout import StudyLayout
 from calib.errors import CampaignError
+from calib.sim.engine import file_sha256 as sha256_file
 
 __all__ = [
     "DECISION_SCHEMA_VERSION",
@@ -29,10 +29,6 @@ __all__ = [
 ]
 
 DECISION_SCHEMA_VERSION = 1
-
-
-def sha256_file(path: Path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def _plain(value: Any) -> Any:

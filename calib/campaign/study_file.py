@@ -18,6 +18,7 @@ from typing import Any
 
 from calib.campaign import study as s
 from calib.errors import CalibError, StudyError
+from calib.sim.engine import file_sha256
 
 __all__ = ["load_study", "study_from_mapping"]
 
@@ -40,10 +41,6 @@ _KEYS = {
     "target": {"response": str, "value": float, "sd": float, "photos": list, "px_per_mm": float, "source": str},
     "factor": {"low": float, "high": float, "hold": float, "label": str},
 }
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def _typed(value: Any, kind: type, where: str) -> Any:
@@ -191,7 +188,7 @@ def study_from_mapping(
             path = _path(material["file"], base_dir)
             if not path.is_file():
                 raise StudyError(f"[material] file: {material['file']} does not exist (looked for {path})")
-            material_file, hashes["material"] = str(path), _sha256(path)
+            material_file, hashes["material"] = str(path), file_sha256(path)
         elif rig_table["name"] != "fake_repose":
             raise StudyError("[material] file: missing (a material file, e.g. data/materials/rice_straw.toml)")
         fixed = _table(doc, "fixed", None)
@@ -202,7 +199,7 @@ def study_from_mapping(
             if not path.is_file():
                 raise StudyError(f"[target] photos[{i}]: {photo} does not exist (looked for {path})")
             photos.append(str(path))
-            hashes[f"photo:{path.name}"] = _sha256(path)
+            hashes[f"photo:{path.name}"] = file_sha256(path)
         study = s.Study(
             name=head["name"],
             description=head.get("description", ""),
@@ -232,4 +229,4 @@ def load_study(path: str | Path) -> s.Study:
         doc = tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise StudyError(f"{path}: not valid TOML ({exc})") from None
-    return study_from_mapping(doc, path.resolve().parent, source=str(path), input_hashes={"study_file": _sha256(path)})
+    return study_from_mapping(doc, path.resolve().parent, source=str(path), input_hashes={"study_file": file_sha256(path)})
