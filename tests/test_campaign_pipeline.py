@@ -344,3 +344,24 @@ def test_replicated_screening_runs_the_plackett_burman_twice(tmp_path):
     table, dummies = design(study)
     assert len(table) == 24 and len(dummies) == 5
     assert (table.iloc[:12][study.factor_names].to_numpy() == table.iloc[12:][study.factor_names].to_numpy()).all()
+
+
+def test_replicated_ascent_steps_on_the_mean_of_their_runs(tmp_path):
+    """[ascent] replicates = 2: each step is the mean of two runs, the first the unreplicated one."""
+    study = load_study(write_study(tmp_path, fake_study_text()))
+    out = tmp_path / "out"
+    run_campaign(study, out, backend="inline")
+    single = pd.read_csv(out / "stages/ascent/path.csv")
+    twice = load_study(write_study(tmp_path, fake_study_text(extra="\n[ascent]\nreplicates = 2\n"), "b.toml"))
+    run_campaign(twice, out, backend="inline")
+    path = pd.read_csv(out / "stages/ascent/path.csv")
+    assert (path["replicates"] == 2).all() and (path["repose_angle_deg_sd"] > 0).all()
+    n = min(len(path), len(single))
+    assert path["run_id"].iloc[:n].tolist() == single["run_id"].iloc[:n].tolist()  # replicate 1 is reused
+    db = sqlite3.connect(out / "runs.sqlite")
+    rows = dict(db.execute("SELECT label, response FROM runs WHERE stage = 'ascent' AND status = 'done'").fetchall())
+    for _, step in path.iterrows():
+        label = f"step-{int(step['step']):02d}"
+        pair = [rows[label], rows[f"{label}-r2"]]
+        assert step["repose_angle_deg"] == pytest.approx(sum(pair) / 2)
+        assert step["repose_angle_deg_sd"] == pytest.approx(abs(pair[0] - pair[1]) / 2**0.5)

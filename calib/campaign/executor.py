@@ -64,6 +64,8 @@ class PointOutcome:
     wall_s: float = 0.0
     reused: bool = False
     attempts: list[dict[str, Any]] = field(default_factory=list)
+    #: a replicated point's responses, one per replicate (its ``response`` is their mean)
+    replicate_responses: list[float] = field(default_factory=list)
 
     @property
     def error(self) -> str | None:

@@ -159,8 +159,10 @@ class AscentOptions:
     start: str = "edge"
     max_steps: int = 7
     direction: str = "auto"
+    replicates: int = 1
 
     def __post_init__(self) -> None:
+        _need(_replicates_ok(self.replicates), "[ascent] replicates", _REPLICATES_RULE)
         _need(_finite(self.step) and self.step > 0, "[ascent] step", "must be a positive coded step")
         _need(self.step_rule in ("equal", "proportional"), "[ascent] step_rule", f"{self.step_rule!r} is not equal or proportional")
         _need(self.start in ("edge", "centre"), "[ascent] start", f"{self.start!r} is not edge or centre")

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from calib.campaign.executor import PointOutcome, RunPoint
+from calib.campaign.executor import PointOutcome, RunContext, RunPoint, run_points
 from calib.campaign.study import Study
 
-__all__ = ["add_outcomes", "points_from_rows", "relative_error_percent", "replicated_table", "tidy", "values_with"]
+__all__ = ["add_outcomes", "points_from_rows", "relative_error_percent", "replicate_points", "replicated_table",
+           "run_replicated", "tidy", "values_with"]
 
 
 def tidy(value: float) -> float:
@@ -50,6 +51,41 @@ def replicated_table(coded, replicates: int, make_table):
     table = make_table(np.tile(np.asarray(coded, dtype=float), (replicates, 1)))
     table["std_order"] = np.tile(one["std_order"].to_numpy(), replicates)
     return table
+
+
+def replicate_points(points: Sequence[RunPoint], replicates: int) -> list[RunPoint]:
+    """Each point ``replicates`` times in a row; replicate r of a point is another seed.
+
+    The first keeps the point's label and replicate number (the unreplicated run: raising
+    ``replicates`` reuses it), the others are ``<label>-r2``, ``-r3``, ...
+    """
+    out = []
+    for p in points:
+        for r in range(replicates):
+            label = p.label if r == 0 else f"{p.label}-r{r + 1}"
+            out.append(RunPoint(label, p.values, p.replicate * replicates + r))
+    return out
+
+
+def run_replicated(ctx: RunContext, stage: str, points: Sequence[RunPoint], replicates: int) -> list[PointOutcome]:
+    """Run every point ``replicates`` times; one outcome per point, its response their mean.
+
+    The outcome keeps the first replicate's run id and seed, sums the wall times and lists
+    every replicate's response in ``replicate_responses``.
+    """
+    if replicates == 1:
+        return run_points(ctx, stage, list(points))
+    runs = run_points(ctx, stage, replicate_points(points, replicates))
+    merged = []
+    for i, point in enumerate(points):
+        group = runs[i * replicates:(i + 1) * replicates]
+        values = [float(o.response) for o in group]
+        merged.append(PointOutcome(
+            point=point, status="done", response=sum(values) / len(values), run_id=group[0].run_id,
+            seed=group[0].seed, wall_s=sum(o.wall_s for o in group), reused=all(o.reused for o in group),
+            attempts=[a for o in group for a in o.attempts], replicate_responses=values,
+        ))
+    return merged
 
 
 def add_outcomes(frame, outcomes: Sequence[PointOutcome], response: str):

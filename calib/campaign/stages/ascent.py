@@ -24,9 +24,15 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from calib.campaign.executor import RunContext, RunPoint, run_points
+from calib.campaign.executor import RunContext, RunPoint
 from calib.campaign.records import input_hashes, read_json, write_decision, write_frame
-from calib.campaign.stages._common import relative_error_percent, tidy, values_with
+from calib.campaign.stages._common import (
+    relative_error_percent,
+    replicate_points,
+    run_replicated,
+    tidy,
+    values_with,
+)
 from calib.errors import CalibError, CampaignError
 
 __all__ = ["STAGE", "inputs", "path_plan", "plan", "run"]
@@ -72,7 +78,8 @@ def plan(ctx: RunContext) -> list[RunPoint]:
     if not ctx.study.ascent.enabled:
         return []
     factors, path, _, _ = path_plan(ctx)
-    return [RunPoint(f"step-{k + 1:02d}", values_with(ctx.study, _step_values(factors, row))) for k, row in enumerate(path)]
+    steps = [RunPoint(f"step-{k + 1:02d}", values_with(ctx.study, _step_values(factors, row))) for k, row in enumerate(path)]
+    return replicate_points(steps, ctx.study.ascent.replicates)
 
 
 def _valid(ctx: RunContext, values: dict[str, float]) -> bool:
@@ -128,22 +135,23 @@ def run(ctx: RunContext) -> dict[str, Any]:
             break
         points.append(RunPoint(f"step-{k + 1:02d}", values))
     outcomes, errors = [], []
-    batch = max(1, min(ctx.backend.workers, 4))
+    reps = study.ascent.replicates
+    batch = max(1, min(ctx.backend.workers, 4) // reps)
     turn = None
     while turn is None and len(outcomes) < len(points):
         chunk = points[len(outcomes): len(outcomes) + batch]
-        outcomes += run_points(ctx, STAGE, chunk)
+        outcomes += run_replicated(ctx, STAGE, chunk, reps)
         errors = [relative_error_percent(o.response, target) for o in outcomes]
         turn = _turning_step([o.response for o in outcomes], target)
     if turn is not None and turn + 1 == len(outcomes) < len(points):
         # the closer step of a crossing is the last one run: run its successor, the +1 level
-        outcomes += run_points(ctx, STAGE, [points[turn + 1]])
+        outcomes += run_replicated(ctx, STAGE, [points[turn + 1]], reps)
         errors = [relative_error_percent(o.response, target) for o in outcomes]
     first = 1  # the number of the path's first step
     if turn == 0 and _valid(ctx, values_with(study, _step_values(factors, 2 * path[0] - path[1]))):
         # the error rises from the start: the target lies behind it; look one step back
         back = 2 * path[0] - path[1]
-        behind = run_points(ctx, STAGE, [RunPoint("step-00", values_with(study, _step_values(factors, back)))])[0]
+        behind = run_replicated(ctx, STAGE, [RunPoint("step-00", values_with(study, _step_values(factors, back)))], reps)[0]
         path, first = np.vstack([back, path]), 0
         outcomes = [behind, *outcomes]
         errors = [relative_error_percent(behind.response, target), *errors]
@@ -157,6 +165,9 @@ def run(ctx: RunContext) -> dict[str, Any]:
         frame[f.name] = [o.point.values[f.name] for o in outcomes]
         frame[f"{f.name}_coded"] = [tidy(v) for v in path[: len(outcomes), j]]
     frame[study.target.response] = [o.response for o in outcomes]
+    if reps > 1:  # the response is the mean of the step's replicates
+        frame[f"{study.target.response}_sd"] = [float(np.std(o.replicate_responses, ddof=1)) for o in outcomes]
+        frame["replicates"] = reps
     frame["relative_error"] = [round(e, 6) for e in errors]
     frame["run_id"] = [o.run_id for o in outcomes]
     frame["seed"] = [o.seed for o in outcomes]
