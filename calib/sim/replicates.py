@@ -59,12 +59,14 @@ def _numeric(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
+def _rig_figures(outcome: dict[str, Any]) -> list[str]:
+    """The outcome's numeric figures of the rig itself, in their order (not bookkeeping, not cost)."""
+    return [k for k, v in outcome.items() if k not in BOOKKEEPING and k not in _COST and _numeric(v)]
+
+
 def headline_figure(outcome: dict[str, Any]) -> str | None:
     """The rig's first numeric figure (``repose_angle_deg`` for the angle rigs)."""
-    for key, value in outcome.items():
-        if key not in BOOKKEEPING and key not in _COST and _numeric(value):
-            return key
-    return None
+    return next(iter(_rig_figures(outcome)), None)
 
 
 def summarize(runs: list[dict[str, Any]]) -> dict[str, dict[str, float | int | None]]:
@@ -73,7 +75,7 @@ def summarize(runs: list[dict[str, Any]]) -> dict[str, dict[str, float | int | N
 
     keys: list[str] = []  # the rig's figures in their order, then the cost
     for run in runs:
-        keys.extend(k for k, v in run.items() if k not in BOOKKEEPING and k not in _COST and k not in keys and _numeric(v))
+        keys.extend(k for k in _rig_figures(run) if k not in keys)
     keys.extend(k for k in _COST if any(_numeric(r.get(k)) for r in runs))
     summary = {}
     for key in keys:

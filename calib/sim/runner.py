@@ -28,9 +28,8 @@ from calib.sim.engine import engine_files_current
 from calib.sim.schema import scripts_dir
 
 __all__ = [
-    "default_workers",
     "RunResult", "run_id", "run_rig", "load_result", "yade_executable", "RESULT_SCHEMA_VERSION",
-    "allow_runs", "stop_all_runs",
+    "allow_runs", "default_workers", "stop_all_runs",
 ]
 
 RESULT_SCHEMA_VERSION = 1
