@@ -25,6 +25,15 @@ def test_every_rig_resolves_its_defaults():
             assert set(params) == set(rig_specs(rig))
 
 
+def test_lift_presets_keep_the_material_rolling_springs_and_other_rigs_the_old_default():
+    """The lift presets set rolling_stiffness_basis = material; a rig without it keeps scaled."""
+    for fidelity in ("quick", "default", "fine"):
+        assert resolve_params("cylinder_lift", fidelity=fidelity)["rolling_stiffness_basis"] == "material"
+        assert resolve_params("funnel", fidelity=fidelity)["rolling_stiffness_basis"] == "scaled"
+    with pytest.raises(ParamError, match="rolling_stiffness_basis"):
+        resolve_params("cylinder_lift", overrides={"rolling_stiffness_basis": "soft"})
+
+
 def test_material_fills_the_particle_and_contact_params():
     """A rod material sets shape, rod lengths, radius and contact defaults in the flat dict."""
     p = resolve_params("cylinder_lift", material=load_material(RICE), seed=7)

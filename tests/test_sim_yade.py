@@ -67,6 +67,23 @@ def test_rolling_friction_resists_rolling_and_grows_with_coefficient(tmp_path):
     assert high["slope_held"] and not low["slope_held"]
 
 
+def test_material_rolling_springs_do_not_soften_with_the_particles(tmp_path):
+    """A sphere held on a 2 deg slope by rolling friction 0.05 turns until its spring carries the
+    moment: with the springs softened (stiffness_scale 0.03, basis scaled) it moves ~10x further
+    than with the material's springs, which move it about as far as the unscaled particle
+    (its extra sinking into the slope is the rest); at stiffness_scale 1 the bases are one model."""
+
+    def creep_m(name, scale, basis):
+        over = {"slope_deg": 2.0, "rolling_friction_pw": 0.05, "stiffness_scale": scale, "rolling_stiffness_basis": basis}
+        simulate("roll", fidelity="quick", overrides=over, run_dir=tmp_path / name)
+        return json.loads((tmp_path / name / "result.json").read_text())["metrics"]["displacement_b_m"]
+
+    soft, own, stiff = creep_m("soft", 0.03, "scaled"), creep_m("own", 0.03, "material"), creep_m("stiff", 1.0, "scaled")
+    assert soft > 5.0 * own, (soft, own)
+    assert own < 2.0 * stiff, (own, stiff)
+    assert creep_m("stiff-material", 1.0, "material") == stiff
+
+
 def test_angle_rises_with_static_friction(tmp_path):
     """Cylinder lift: three static-friction levels give a monotone rising angle (a pile of 60
     short rods stops steepening above about 0.4: 16, 14 and 15 deg at 0.4, 0.8 and 1.2 over

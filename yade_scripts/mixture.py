@@ -16,7 +16,7 @@ material and one for the walls; restitution and static friction per pair through
 ``Ip2_FrictMat_FrictMat_MindlinPhys`` takes a single ``eta``: it is set to material 1's
 value, and a ``PyRunner`` (:meth:`MixtureContact.fix_rolling`, every
 ``ROLLING_FIX_PERIOD`` steps) resets ``maxBendPl = mu_r,ij * R`` and
-``kr = 2.25 kn mu_r,ij^2 R^2`` on every other contact (R the mean radius of the two
+``kr = 2.25 kn mu_r,ij^2 R^2`` (times ``rc.rolling_kn_factor``) on every other contact (R the mean radius of the two
 spheres, or the sphere's radius against a wall), as ``Contact.fix_wall_rolling`` does for
 the wall pair. Its cost is a Python pass over the interactions (see ``rolling_fix_cost``
 in the result's metrics and the README).
@@ -180,6 +180,7 @@ class MixtureContact:
         if self._bodies_seen != len(O.bodies):
             self.refresh_bodies()
         mats, radii, rolling = self._body_mat, self._body_radius, self._rolling
+        kn_factor = rc.rolling_kn_factor(self.p)
         own = self.particle_mats[0]
         wall = self.wall_mat
         pull = 4.0 * math.pi * self.p["adhesion_surface_energy_pw_j_m2"]
@@ -201,7 +202,7 @@ class MixtureContact:
             else:
                 r = 0.5 * (radii[i.id1] + radii[i.id2])
             ph.maxBendPl = mu_r * r
-            ph.kr = 2.25 * ph.kn * mu_r**2 * r**2
+            ph.kr = 2.25 * ph.kn * mu_r**2 * r**2 * kn_factor
             if mu_r == 0.0:
                 ph.momentBend = ph.momentBend * 0.0
             fixed += 1

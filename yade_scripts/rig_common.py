@@ -221,6 +221,29 @@ def young_modulus(shear_modulus_pa, poisson_ratio):
     return 2.0 * shear_modulus_pa * (1.0 + poisson_ratio)
 
 
+def rolling_modulus_scale(p):
+    """Factor on the shear modulus the particle-particle rolling spring is set from.
+
+    ``stiffness_scale`` with ``rolling_stiffness_basis = "scaled"``; 1 with ``"material"``
+    (the spring of the unscaled material).
+    """
+    return 1.0 if p.get("rolling_stiffness_basis", "scaled") == "material" else float(p["stiffness_scale"])
+
+
+def rolling_kn_factor(p):
+    """Factor from a live contact's normal stiffness kn to the kn its rolling spring is set from.
+
+    1 with ``rolling_stiffness_basis = "scaled"``. With ``"material"`` the Hertz stiffness
+    the unscaled particle has at the same normal force: at a given force kn grows as
+    E*^(2/3), and E* scales with ``stiffness_scale`` (exactly between particles; against a
+    steel wall to within the particle's modulus over the wall's, ~1e-5), so the factor is
+    ``stiffness_scale^(-2/3)``.
+    """
+    if p.get("rolling_stiffness_basis", "scaled") != "material":
+        return 1.0
+    return float(p["stiffness_scale"]) ** (-2.0 / 3.0)
+
+
 class Contact:
     """Materials and the Hertz-Mindlin contact law with per-pair coefficients.
 
@@ -233,6 +256,9 @@ class Contact:
     geometry functors, and the wall pair needs its own coefficient, so a PyRunner
     (``fix_wall_rolling``) resets ``maxBendPl = mu_r,pw * R`` and the rolling stiffness
     ``kr = 2.25 kn mu_r,pw^2 R^2`` (Ai et al. 2011) on every particle-wall contact.
+    ``stiffness_scale`` softens these springs with the particles unless
+    ``rolling_stiffness_basis = "material"`` keeps the unscaled material's
+    (``rolling_modulus_scale``, ``rolling_kn_factor``).
 
     Adhesion (cohesion) is DMT's (``includeAdhesion=True``): a contact of effective radius
     R* = R1 R2 / (R1 + R2) is pulled together by ``adhesionForce = 4 pi R* gamma`` as long
@@ -282,7 +308,7 @@ class Contact:
         mu_r = self.p["rolling_friction_pp"]
         if mu_r <= 0:
             return 0.0
-        e = young_modulus(self.p["shear_modulus_pa"] * self.p["stiffness_scale"], self.p["poisson_ratio"])
+        e = young_modulus(self.p["shear_modulus_pa"] * rolling_modulus_scale(self.p), self.p["poisson_ratio"])
         e_star = e / (2.0 * (1.0 - self.p["poisson_ratio"] ** 2))
         r_star = radius_m / 2.0
         kn = 2.0 * e_star * math.sqrt(r_star * 0.005 * radius_m)
@@ -313,7 +339,7 @@ class Contact:
         expressions.
         """
         mu_r = self.p["rolling_friction_pw"]
-        mu_r2 = mu_r**2
+        mu_r2 = mu_r**2 * rolling_kn_factor(self.p)
         wet = 4.0 * math.pi * self.p["adhesion_surface_energy_pw_j_m2"]
         bodies, with_body = O.bodies, O.interactions.withBody
         for wid in self.wall_ids:

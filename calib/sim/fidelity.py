@@ -10,6 +10,8 @@ Levers, with their effect on the angle of repose (see README, "Fidelity and spee
   time step grows with 1/sqrt(scale). Rice straw's measured G = 1.2 MPa is already soft.
 - ``timestep_fraction``: fraction of YADE's P-wave time step.
 - ``particle_count``: the smallest count whose angle is stable over seeds.
+- ``rolling_stiffness_basis``: ``material`` keeps the rolling springs of the unscaled
+  material when ``stiffness_scale`` softens the particles (the lift presets).
 """
 
 from __future__ import annotations
@@ -26,6 +28,9 @@ FIDELITIES = ("quick", "default", "fine")
 #: (about the old 200-step interval of a quick lift; a 10 ms / 0.1 s pair cost 13 % more steps)
 _CALM: dict[str, Any] = {"energy_interval_s": 0.02, "settle_window_s": 0.06}
 
+#: the rolling springs of stiffness_scale 1 at any scale (the same at fine; README "Fidelity and speed")
+_MATERIAL_ROLLING: dict[str, Any] = {"rolling_stiffness_basis": "material"}
+
 _PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "cylinder_lift": {
         # the same amount of material at every fidelity (the pile's angle depends on it);
@@ -35,10 +40,14 @@ _PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         # checked every 20 ms of simulated time at every step and only after 0.06 s of calm
         # (checked every 200 steps, a fine run looked 10x more often and stopped its fill and its
         # pile at the first lull: README "Fidelity and speed")
+        # the softened presets keep the material's rolling springs (rolling_stiffness_basis material:
+        # with softened springs quick read 2.9 deg below fine on straw, 1.7 deg on spheres)
         "quick": {"particle_count": 150, "stiffness_scale": 0.03, "timestep_fraction": 0.6, "timestep_basis": "clump",
-                  "settle_energy": "moving", **_CALM},
-        "default": {"particle_count": 150, "stiffness_scale": 0.1, "timestep_fraction": 0.5, "settle_energy": "moving", **_CALM},
-        "fine": {"particle_count": 150, "stiffness_scale": 1.0, "timestep_fraction": 0.4, "settle_energy": "moving", **_CALM},
+                  "settle_energy": "moving", **_CALM, **_MATERIAL_ROLLING},
+        "default": {"particle_count": 150, "stiffness_scale": 0.1, "timestep_fraction": 0.5, "settle_energy": "moving", **_CALM,
+                    **_MATERIAL_ROLLING},
+        "fine": {"particle_count": 150, "stiffness_scale": 1.0, "timestep_fraction": 0.4, "settle_energy": "moving", **_CALM,
+                 **_MATERIAL_ROLLING},
     },
     "drop": {
         "quick": {"timestep_fraction": 0.5},

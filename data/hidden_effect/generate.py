@@ -69,6 +69,8 @@ LIFT = {
     "settle_energy": "total",
     "energy_interval_s": 0.0,
     "settle_window_s": 0.0,
+    # the rolling springs softened with the particles, as then (the lift presets now keep the material's)
+    "rolling_stiffness_basis": "scaled",
 }
 DRUM = {
     "drum_diameter_m": 0.06,
