@@ -296,8 +296,9 @@ def _message(status, recommended, validation, state, budget, last: BatchRecord) 
                 f"mean but not for sure ({spread}; over the region the surrogate's sd is {last.sd_ratio:.2f} x "
                 "the measurement sd): more runs or repeats are needed to settle the tolerance")
     else:
-        text = (f"run budget of {budget} spent without reaching {tol:g} %: the closest run is "
-                f"{error:.2f} % off; give a larger budget or narrower factor ranges")
+        text = (f"run budget of {budget} spent without reaching {tol:g} %: at the best run the surrogate's "
+                f"mean is {error:.2f} % off (single runs scatter about it); give a larger budget, "
+                "repeats or narrower factor ranges")
     if validation is not None:
         parts = ", ".join(f"{n} {validation.mean[n]:.4g} ({validation.relative_error_percent[n]:.2f} %)"
                           for n in validation.mean)
