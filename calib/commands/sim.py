@@ -24,7 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
             "broken bonds for bending. A run whose valid result already exists in --out is reused. "
             "With --seeds the same parameters run once per seed (in parallel) and every figure is "
             "summarised: mean, sd, standard error and 95% confidence half-width; one simulated pile is "
-            "one draw (rice straw scatters 4-5 degrees between seeds)."
+            "one draw (rice straw scatters 5-7 degrees between seeds)."
         ),
     )
     p.add_argument("rig", help="rig name")

@@ -1,7 +1,7 @@
 """One rig over several seeds: a figure's scatter, not one draw of it (``calib sim --seeds``).
 
 A simulated pile is one draw from a wide distribution. Rice straw at quick fidelity scatters
-4-5 degrees between seeds, and the scatter is in the collapse, not the fill: the same fill
+5-7 degrees between seeds, and the scatter is in the collapse, not the fill: the same fill
 (seed 1) with the lift speed changed by 0.2 % reads 23-37 degrees (README, "Fidelity and
 speed"). :func:`simulate_seeds` runs the same parameters with each seed, in parallel (one
 single-thread YADE process per worker), and :func:`summarize` states every numeric figure's
