@@ -60,7 +60,8 @@ YADE_FIXED = {"particle_count": 40, "cylinder_radius_m": 0.025, "rod_lengths_m":
               "rod_length_mass_fractions": [0.5, 0.5], "lift_speed_m_s": 0.1, "stiffness_scale": 0.1,
               "timestep_fraction": 0.6,
               # YADE's own step and rest in one sample, as when the README's figures were
-              # taken (the quick preset now takes the clump step and a 0.1 s calm window)
+              # taken (the quick preset now takes the clump step, a 0.06 s calm window and the
+              # material's rolling springs)
               "timestep_basis": "sphere", "energy_interval_s": 0.0, "settle_window_s": 0.0,
               "rolling_stiffness_basis": "scaled"}
 YADE_TRUTH = {"restitution_pp": 0.45, "static_friction_pp": 0.5, "rolling_friction_pp": 0.08}
