@@ -22,6 +22,7 @@ from _cpu import children_cpu_s
 from calib.sim import simulate
 from calib.sim.fidelity import fidelity_params
 from calib.sim.materials import load_material
+from calib.sim.replicates import parse_seeds
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -42,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=str(ROOT / "runs/levers"))
     args = ap.parse_args(argv)
     material = load_material(ROOT / "data/materials/rice_straw.toml")
-    seeds = [int(s) for s in args.seeds.split(",")]
+    seeds = parse_seeds(args.seeds)
     base = fidelity_params("cylinder_lift", args.base)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     print(f"base preset {args.base}: {base}")

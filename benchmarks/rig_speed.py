@@ -31,6 +31,7 @@ from calib.sim import simulate
 from calib.sim.analysis import ANGLE_RIGS
 from calib.sim.materials import load_material
 from calib.sim.params import parse_assignment
+from calib.sim.replicates import parse_seeds
 
 ROOT = Path(__file__).resolve().parents[1]
 RIG_MATERIALS = {
@@ -70,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=str(ROOT / "runs/bench"))
     args = ap.parse_args(argv)
     overrides = dict(parse_assignment(a) for a in args.overrides)
-    seeds = [int(s) for s in args.seeds.split(",")]
+    seeds = parse_seeds(args.seeds)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     header = f"{'rig':14s} {'fidelity':8s} {'seed':>4s} {'particles':>9s} {'spheres':>7s} {'steps':>7s} {'sim_s':>6s} {'wall_s':>7s} {'cpu_s':>7s} {'sphere-steps/s':>14s}  figure"
     print(header)

@@ -24,6 +24,7 @@ from pathlib import Path
 from calib.sim import simulate
 from calib.sim.materials import load_material
 from calib.sim.params import parse_assignment
+from calib.sim.replicates import parse_seeds
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -39,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=str(ROOT / "runs/same_fill"))
     args = ap.parse_args(argv)
     material = load_material(args.material)
-    seeds = [int(s) for s in args.seeds.split(",")]
+    seeds = parse_seeds(args.seeds)
     speeds = [float(v) for v in args.speeds.split(",")]
     fixed = dict(parse_assignment(a) for a in args.overrides)
     folder = Path(args.out) / time.strftime("%Y%m%d-%H%M%S")

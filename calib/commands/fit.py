@@ -16,7 +16,6 @@ of the two input files under ``inputs``.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
 from pathlib import Path
@@ -78,7 +77,9 @@ def register(subparsers) -> None:
 
 
 def _digest(path: Path) -> dict:
-    return {"path": str(path), "sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
+    from calib.sim.engine import file_sha256
+
+    return {"path": str(path), "sha256": file_sha256(path)}
 
 
 def _is_two_level(fit) -> bool:

@@ -200,6 +200,7 @@ class Case:
         The fidelity preset's values for each rig count too, so a preset that changes (a faster
         quick lift) cannot serve cached results of the old one.
         """
+        from calib.sim.engine import file_sha256
         from calib.sim.fidelity import fidelity_params
 
         data = self.to_dict()
@@ -209,7 +210,7 @@ class Case:
         if self.model.material:
             key["material"] = Path(self.model.material).name
         if self.model.material and Path(self.model.material).is_file():
-            key["material_sha256"] = hashlib.sha256(Path(self.model.material).read_bytes()).hexdigest()
+            key["material_sha256"] = file_sha256(self.model.material)
         return hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()
 
 
