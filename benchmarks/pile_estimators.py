@@ -11,7 +11,11 @@ the seeds of several estimators of the same piles (degrees):
 - ``median_flank``: the median of its 24 flank angles instead of the mean;
 - ``band_30_90``: the silhouette fitted between 30 % and 90 % of the height;
 - ``views_36``: 36 views instead of 12;
-- ``mean_profile``: one fit to the silhouette averaged over all views and both flanks.
+- ``mean_profile``: one fit to the silhouette averaged over all views and both flanks;
+- ``window``: each of the 24 flanks fitted on its straight window of maximal R² (as a
+  photograph's flank, :func:`calib.measure.flanks.fit_straight_window`) instead of the band;
+- ``radial``: the radial surface profile (:func:`calib.measure.profile_angle`, the rig's
+  ``profile_angle_deg``).
 
 If the piles were alike and only badly measured, a better estimator would shrink the sd; if
 the sd stays, the piles themselves differ.
@@ -26,9 +30,10 @@ from pathlib import Path
 
 import numpy as np
 
+from calib.measure import profile_angle
 from calib.sim.pile_angle import silhouette_angle
 
-ESTIMATORS = ("silhouette", "median_flank", "band_30_90", "views_36", "mean_profile")
+ESTIMATORS = ("silhouette", "median_flank", "band_30_90", "views_36", "mean_profile", "window", "radial")
 
 
 def mean_profile_angle_deg(positions_m: np.ndarray, radii_m: np.ndarray, n_views: int = 12,
@@ -67,6 +72,8 @@ def estimates(npz: Path) -> dict[str, float]:
         "band_30_90": silhouette_angle(pos, rad, band=(0.3, 0.9)).repose_angle_deg,
         "views_36": silhouette_angle(pos, rad, n_views=36).repose_angle_deg,
         "mean_profile": mean_profile_angle_deg(pos, rad),
+        "window": silhouette_angle(pos, rad, flank_fit="window").repose_angle_deg,
+        "radial": profile_angle(pos, rad).repose_angle_deg,
     }
 
 

@@ -167,3 +167,25 @@ def test_clump_ids_must_match_the_spheres():
     """Ids of another length than the radii are refused."""
     with pytest.raises(MeasureError, match="clump_ids"):
         SimulatedPile(np.zeros((30, 3)), np.ones(30), clump_ids=np.arange(5))
+
+
+def test_a_pile_with_grains_spread_over_the_plate_is_framed_whole(piles):
+    """A skirt of grains touching the pile, reaching farther than its outermost 0.5 %, stays in the frame.
+
+    A frame of the 0.5-99.5 % extent left the skirt running into the image border, and the photo
+    method refused the pile as "cut by the border" (as it did 13 of 20 side views of quick
+    rice-straw piles).
+    """
+    pile = piles[1]
+    reach, grain = 0.5 * np.ptp(pile.positions[:, 0]), pile.radii.max()
+    # 10 overlapping grains a side on the plate from the toe out to 1.5 half-widths, a few of
+    # them with a second grain on top (26 grains: 1 % of the spheres)
+    row = np.linspace(reach, 1.5 * reach, 10)
+    x = np.concatenate([-row, row, -row[1::3], row[1::3]])
+    z = np.concatenate([np.full(20, grain), np.full(6, 3.0 * grain)])
+    spread = SimulatedPile(
+        positions=np.vstack([pile.positions, np.column_stack([x, np.zeros(x.size), z])]),
+        radii=np.concatenate([pile.radii, np.full(x.size, grain)]),
+    )
+    both = measure_simulated_pile(spread)
+    assert both.image.repose_angle_deg == pytest.approx(35.0, abs=1.5)

@@ -43,3 +43,40 @@ def test_a_flat_layer_is_not_a_pile():
     pos = np.column_stack([rng.uniform(-0.1, 0.1, (2000, 2)), np.full(2000, 0.002)])
     with pytest.raises(MeasureError, match=r"no pile shape\): the pile is 4\.0 mm high, 1\.0 sphere diameters .*raise particle_count"):
         silhouette_angle(pos, np.full(2000, 0.002))
+
+
+def skirted_cone(angle_deg, rng=6, skirt_to_m=0.14):
+    """A cone of 2 mm spheres 60 mm across with a skirt of 3 mm spheres spread on the plate around it."""
+    pos, rad = cone(angle_deg, radius=0.06, rng=rng)
+    rng = np.random.default_rng(rng)
+    r = np.sqrt(rng.uniform(0.06**2, skirt_to_m**2, 1500))
+    phi = rng.uniform(0, 2 * np.pi, r.size)
+    skirt = np.column_stack([r * np.cos(phi), r * np.sin(phi), np.full(r.size, 0.003)])
+    return np.vstack([pos, skirt]), np.concatenate([rad, np.full(r.size, 0.003)])
+
+
+def test_the_window_fit_leaves_out_a_skirt_on_the_plate_and_the_band_does_not():
+    """Grains spread over the plate beyond the toe (a sphere pile's skirt) are not the flank.
+
+    The skirt stands 6 mm high, above the band's 15 % of the 38 mm crest, so the band fit runs
+    through it and reads the pile some 15 degrees too flat (seed 001's soil at quick: 13.7 deg by
+    the band, 29.1 deg by the window); the window of maximal R², as on a photograph, does not.
+    """
+    pos, rad = skirted_cone(32.0)
+    window = silhouette_angle(pos, rad, flank_fit="window")
+    band = silhouette_angle(pos, rad, flank_fit="band")
+    assert window.repose_angle_deg == pytest.approx(32.0, abs=2.0)
+    assert band.repose_angle_deg < 25.0
+    assert np.median(window.flank_r2) > 0.9 > np.median(band.flank_r2)
+
+
+@pytest.mark.parametrize("angle", [20.0, 31.07, 45.0])
+def test_both_fits_agree_on_a_clean_cone(angle):
+    pos, rad = cone(angle, rng=3)
+    assert silhouette_angle(pos, rad, flank_fit="window").repose_angle_deg == pytest.approx(angle, abs=1.5)
+
+
+def test_an_unknown_flank_fit_is_refused():
+    pos, rad = cone(30.0, rng=3)
+    with pytest.raises(ValueError, match="flank_fit must be 'band' or 'window'"):
+        silhouette_angle(pos, rad, flank_fit="median")

@@ -65,9 +65,14 @@ def _axes(view_axis: str) -> int:
 
 
 def _horizontal_extent(horizontal: np.ndarray, radii: np.ndarray) -> tuple[float, float]:
-    """Left and right end of the pile, ignoring the outermost 0.5 % (spheres that rolled away)."""
-    low, high = np.percentile(horizontal, [0.5, 99.5])
-    return float(low - radii.max()), float(high + radii.max())
+    """Left and right end of everything on the plate.
+
+    Every sphere is in the frame: straws and a skirt of grains spread over the plate touch the
+    pile, so a frame that cut off even the outermost 0.5 % left the pile touching the image
+    border (measured as "cut by the border": 13 of 20 side views of 10 quick rice-straw piles, all
+    10 of 5 quick soil piles with a skirt).
+    """
+    return float(np.min(horizontal - radii)), float(np.max(horizontal + radii))
 
 
 def pile_render_scale(
@@ -112,8 +117,8 @@ def render_pile(
     view_axis : {"y", "x"}
         The camera looks along this axis: ``"y"`` shows x horizontally, ``"x"`` shows y.
     px_per_m : float, optional
-        Scale; by default the pile (less the outermost 0.5 % of spheres, which may have
-        rolled away) fills 80 % of the width or 60 % of the height (:func:`pile_render_scale`).
+        Scale; by default everything on the plate fills 80 % of the width, or the pile 60 % of
+        the height (:func:`pile_render_scale`).
     image_size : (width, height)
         Image size in pixels.
     base_z : float, optional

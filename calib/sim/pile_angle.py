@@ -43,6 +43,7 @@ def silhouette_angle(
     band: tuple[float, float] = (0.15, 0.85),
     bin_width_m: float | None = None,
     min_points: int = 3,
+    flank_fit: str = "band",
 ) -> SilhouetteAngle:
     """Mean flank angle of the pile's silhouette seen from ``n_views`` directions.
 
@@ -56,6 +57,11 @@ def silhouette_angle(
         The part of the silhouette's height fitted (fractions of the peak height).
     bin_width_m
         Silhouette bin width (default: the median sphere diameter).
+    flank_fit
+        ``"band"``: one line through the bins between the ``band`` fractions of the height;
+        ``"window"``: the straight window of maximal R² (:func:`calib.measure.flanks.
+        fit_straight_window`, as on a photograph), which leaves out a skirt of particles
+        spread over the plate beyond the toe.
 
     Examples
     --------
@@ -68,6 +74,8 @@ def silhouette_angle(
     >>> abs(silhouette_angle(pos, np.full(len(pos), 0.001)).repose_angle_deg - 30) < 1.5
     True
     """
+    if flank_fit not in ("band", "window"):
+        raise ValueError(f"flank_fit must be 'band' or 'window', got {flank_fit!r}")
     pos = np.asarray(positions_m, float)
     rad = np.asarray(radii_m, float)
     if pos.ndim != 2 or pos.shape[1] != 3 or len(pos) != len(rad) or len(pos) < 10:
@@ -89,6 +97,12 @@ def silhouette_angle(
         lo, hi = band[0] * h[peak], band[1] * h[peak]
         for side in (slice(0, peak), slice(peak + 1, len(h))):
             hs, us = h[side], uc[side]
+            if flank_fit == "window":
+                line = _window_flank(us, hs, h[peak], uc[peak], min_points)
+                if line is not None:
+                    angles.append(abs(line.angle_deg))
+                    r2s.append(line.r2)
+                continue
             keep = (hs > lo) & (hs < hi)
             if keep.sum() < min_points:
                 continue
@@ -116,3 +130,16 @@ def silhouette_angle(
         n_views=n_views,
         warnings=tuple(warnings),
     )
+
+
+def _window_flank(u_m, h_m, crest_m, crest_u_m, min_points):
+    """The maximal-R² line of one silhouette flank (toe to crest), or None if too few bins."""
+    from calib.measure.flanks import fit_straight_window
+
+    # distance from the crest, negated so that it rises from the toe towards the crest
+    along = -np.abs(u_m - crest_u_m)
+    order = np.argsort(along)
+    along, heights = along[order], h_m[order]
+    if along.size < max(min_points, 4):
+        return None
+    return fit_straight_window(along, heights, crest_height=crest_m, min_points=min_points, smoothing=3)
