@@ -61,9 +61,9 @@ YADE_FIXED = {"particle_count": 40, "cylinder_radius_m": 0.025, "rod_lengths_m":
               "timestep_fraction": 0.6,
               # YADE's own step and rest in one sample, as when the README's figures were
               # taken (the quick preset now takes the clump step, a 0.06 s calm window and the
-              # material's rolling springs)
+              # material's rolling springs; the rig now fits the photograph's flank window)
               "timestep_basis": "sphere", "energy_interval_s": 0.0, "settle_window_s": 0.0,
-              "rolling_stiffness_basis": "scaled"}
+              "rolling_stiffness_basis": "scaled", "pile_flank_fit": "band"}
 YADE_TRUTH = {"restitution_pp": 0.45, "static_friction_pp": 0.5, "rolling_friction_pp": 0.08}
 
 

@@ -42,8 +42,10 @@ def test_zero_adhesion_reproduces_the_engine_without_adhesion(tmp_path):
     """With both surface energies 0, DMT adhesion switched on gives the run of the engine without it."""
     # rest in one sample every 200 steps, as the reference run stopped (the presets now wait
     # for 0.06 s of calm sampled every 20 ms), and the rolling springs softened with the
-    # particles, as then (the lift presets now keep the material's)
-    old_engine = {"energy_interval_s": 0.0, "settle_window_s": 0.0, "rolling_stiffness_basis": "scaled"}
+    # particles, as then (the lift presets now keep the material's), the angle read with the
+    # flank band (the rig now fits the photograph's window)
+    old_engine = {"energy_interval_s": 0.0, "settle_window_s": 0.0, "rolling_stiffness_basis": "scaled",
+                  "pile_flank_fit": "band"}
     params = resolve_params("cylinder_lift", overrides={**TINY_AGGREGATES, **old_engine}, seed=7)
     assert params["adhesion_surface_energy_pp_j_m2"] == 0.0 and params["adhesion_surface_energy_pw_j_m2"] == 0.0
     run = run_rig("cylinder_lift", params, tmp_path / "gamma0")

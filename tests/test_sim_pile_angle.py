@@ -80,3 +80,37 @@ def test_an_unknown_flank_fit_is_refused():
     pos, rad = cone(30.0, rng=3)
     with pytest.raises(ValueError, match="flank_fit must be 'band' or 'window'"):
         silhouette_angle(pos, rad, flank_fit="median")
+
+
+def _lift_run(tmp_path, params):
+    """A finished cylinder-lift run holding the skirted cone (no YADE: its result.json as a rig writes it)."""
+    from calib.sim.runner import RunResult
+
+    pos, rad = skirted_cone(32.0)
+    np.savez(tmp_path / "particles.npz", positions=pos, radii=rad, clump_ids=np.full(rad.size, -1),
+             material_ids=np.zeros(rad.size, dtype=np.int64))
+    return RunResult(tmp_path, {"params": params, "metrics": {"pile_height_m": 0.04}, "raw": {"particles_npz": "particles.npz"}})
+
+
+def test_the_lift_reads_its_headline_angle_with_the_runs_flank_fit(tmp_path):
+    """repose_angle_deg follows the run's pile_flank_fit: window by default, band when pinned or
+    when the run predates the parameter (the hidden-effect cases' cached values were read so)."""
+    from calib.sim.analysis import rig_figures
+    from calib.sim.params import resolve_params
+
+    assert resolve_params("cylinder_lift")["pile_flank_fit"] == "window"
+    window = rig_figures("cylinder_lift", _lift_run(tmp_path, {"pile_flank_fit": "window"}))
+    band = rig_figures("cylinder_lift", _lift_run(tmp_path, {"pile_flank_fit": "band"}))
+    older = rig_figures("cylinder_lift", _lift_run(tmp_path, {}))
+    assert window["repose_angle_deg"] == pytest.approx(32.0, abs=2.0) and window["pile_flank_fit"] == "window"
+    assert band["repose_angle_deg"] < 25.0 and band["pile_flank_fit"] == "band"
+    assert older["repose_angle_deg"] == band["repose_angle_deg"]
+    assert any("pile_flank_fit window" in w for w in band["warnings"])
+
+
+def test_an_unknown_pile_flank_fit_is_refused_before_yade_starts():
+    from calib.errors import ParamError
+    from calib.sim.params import resolve_params
+
+    with pytest.raises(ParamError, match="pile_flank_fit"):
+        resolve_params("cylinder_lift", overrides={"pile_flank_fit": "median"})

@@ -33,17 +33,21 @@ def cylinder_lift_figures(run: RunResult) -> dict[str, Any]:
 
     The headline ``repose_angle_deg`` is the mean flank angle of the pile's silhouette over
     12 view directions (:mod:`calib.sim.pile_angle`): one side view of a small straw pile
-    is too irregular to calibrate on. ``profile_angle_deg`` is calib.measure's radial
-    surface-profile measurement of the same pile, reported beside it.
+    is too irregular to calibrate on. Each flank is fitted as the run's ``pile_flank_fit``
+    says: ``window`` (the photograph's maximal-R² window) or ``band`` (15-85 % of the height;
+    a run made before the parameter existed was read so). ``profile_angle_deg`` is
+    calib.measure's radial surface-profile measurement of the same pile, reported beside it.
     """
     from calib.errors import MeasureError
     from calib.measure import profile_angle
     from calib.sim.pile_angle import silhouette_angle
 
     parts = load_particles(run)
-    sil = silhouette_angle(parts["positions"], parts["radii"])
+    flank_fit = run.result.get("params", {}).get("pile_flank_fit", "band")
+    sil = silhouette_angle(parts["positions"], parts["radii"], flank_fit=flank_fit)
     out: dict[str, Any] = {
         "repose_angle_deg": sil.repose_angle_deg,
+        "pile_flank_fit": flank_fit,
         "repose_angle_flank_sd_deg": sil.flank_sd_deg,
         "flank_angles_deg": list(sil.flank_angles_deg),
         "pile_height_m": run.metrics.get("pile_height_m"),

@@ -120,7 +120,8 @@ def silhouette_angle(
         )
     warnings = []
     if np.median(r2s) < 0.8:
-        warnings.append(f"silhouette flanks fit poorly (median R² {np.median(r2s):.2f})")
+        hint = " (a skirt of particles on the plate? pile_flank_fit window leaves it out)" if flank_fit == "band" else ""
+        warnings.append(f"silhouette flanks fit poorly (median R² {np.median(r2s):.2f}){hint}")
     return SilhouetteAngle(
         repose_angle_deg=float(np.mean(angles)),
         flank_sd_deg=float(np.std(angles, ddof=1)),

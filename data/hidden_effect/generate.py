@@ -71,6 +71,8 @@ LIFT = {
     "settle_window_s": 0.0,
     # the rolling springs softened with the particles, as then (the lift presets now keep the material's)
     "rolling_stiffness_basis": "scaled",
+    # the angle read with the flank band, as then (the rig now fits the photograph's window)
+    "pile_flank_fit": "band",
 }
 DRUM = {
     "drum_diameter_m": 0.06,
