@@ -76,3 +76,11 @@ def test_rotated_inertia_gives_the_same_mass_as_the_principal_frame():
     principal = ts.member_effective_mass(mass, inertia, [xs[0], 0.0, 0.0], 1.0, directions=2000)
     rotated = ts.member_effective_mass(mass, rot @ np.diag(inertia) @ rot.T, rot @ [xs[0], 0.0, 0.0], 1.0, directions=2000)
     assert rotated == pytest.approx(principal, rel=2e-3)
+
+
+def test_a_step_differing_in_its_last_bits_is_taken_the_same_on_every_cpu():
+    """BLAS kernels differ in the last bits of the clump's 3 x 3 algebra; the rounded step does not."""
+    m, mass, inertia, xs = _rod(5, radius=0.00285, density=228.0)  # a 30 mm rice-straw rod
+    step = ts.member_step(0.00285, 3.36e4, 228.0, ts.member_effective_mass(mass, inertia, [xs[-1], 0.0, 0.0], 0.00285))
+    assert ts.portable(step) == ts.portable(step * (1 + 4e-16)) == ts.portable(step * (1 - 4e-16))
+    assert ts.portable(step) == pytest.approx(step, rel=5e-6)

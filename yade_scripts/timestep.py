@@ -17,7 +17,8 @@ effective mass of a lone sphere of the member's size (``m`` along the normal, ``
 across it: a lone sphere turns), the case the P-wave step is made for. The contact
 stiffness is the member's (it scales with its radius, as in the P-wave step); the mass it
 drives is the clump's. Spheres that are no clump's member keep their own P-wave step
-exactly, so a run without clumps gets the same step bit for bit. A rod of 14 touching
+exactly, so a run without clumps gets the same step bit for bit (a member's step is rounded to 6
+significant digits, :func:`portable`, so that every CPU takes the same one). A rod of 14 touching
 spheres: factor 1.98 (its tip's normal mode); a pair: 1.08; a 0.16 mm rim sphere of a
 7 mm seed cluster: tens (the step is then set by other particles).
 
@@ -110,6 +111,19 @@ def member_step(radius_m, young_pa, density_kg_m3, effective_masses_kg):
     return sphere_pwave_step(radius_m, young_pa, density_kg_m3) * step_factor(sphere_mass, effective_masses_kg)
 
 
+def portable(step_s):
+    """``step_s`` to 6 significant digits, the same on every CPU.
+
+    The clump's inertia passes through numpy's 3 x 3 products and inverse, whose last bits
+    depend on the BLAS kernel the CPU selects; a run's trajectory amplifies a step differing in
+    its 16th digit into another pile (10 quick rice-straw piles read 35.1 deg on one machine and
+    35.2 deg on another, seed by seed different, while default and fine, on YADE's own step,
+    matched bit for bit). Rounded, the step differs only if it lies within that last bit of a
+    rounding boundary.
+    """
+    return float("%.6g" % step_s)
+
+
 def clump_aware_pwave_step():
     """The smallest step over the scene's spheres with clumps' inertia (s); needs YADE."""
     from yade import O, Sphere
@@ -131,7 +145,7 @@ def clump_aware_pwave_step():
                 inertia_of[body.clumpId] = rot @ np.diag([clump.state.inertia[i] for i in range(3)]) @ rot.T
             offset = np.array([body.state.pos[i] - clump.state.pos[i] for i in range(3)])
             masses = member_effective_mass(clump.state.mass, inertia_of[body.clumpId], offset, radius)
-            step = min(step, member_step(radius, mat.young, mat.density, masses))
+            step = min(step, portable(member_step(radius, mat.young, mat.density, masses)))
         else:
             step = min(step, sphere_pwave_step(radius, mat.young, mat.density))
     return step
