@@ -97,11 +97,13 @@ def test_angle_rises_with_static_friction(tmp_path):
 
 
 def test_angle_rises_with_rolling_friction(tmp_path):
-    """Cylinder lift: three rolling-friction levels give a monotone rising angle (mean of two
+    """Cylinder lift: three rolling-friction levels give a monotone rising angle (mean of three
     seeds). Not from 0: without rolling resistance the rods roll like logs and this tiny pile
-    took 9-11 s to come to rest (0.9-1.5 s from 0.05 up), at 10-27 deg."""
+    took 9-11 s to come to rest (0.9-1.5 s from 0.05 up), at 10-27 deg. Two seeds were enough
+    for the band fit (15.7, 23.6, 31.1 deg); the window fit reads the steep core of the piles
+    whose rods rolled out at 0.05 (25.9, 25.7, 30.9 deg over seeds 1-2; 23.5, 27.2, 33.1 over 1-3)."""
     def mean_angle(mu):
-        runs = [lift(tmp_path, f"mur{mu}-{seed}", rolling_friction_pp=mu, rolling_friction_pw=mu, seed=seed) for seed in (1, 2)]
+        runs = [lift(tmp_path, f"mur{mu}-{seed}", rolling_friction_pp=mu, rolling_friction_pw=mu, seed=seed) for seed in (1, 2, 3)]
         return sum(r["repose_angle_deg"] for r in runs) / len(runs)
 
     angles = [mean_angle(mu) for mu in (0.05, 0.15, 0.3)]

@@ -285,9 +285,9 @@ def draw_validation(repeats: Table, response: str, label: str, target: float | N
         return None
     figure = _figure(6.0, 3.2, left=0.12)
     axes = figure.add_subplot()
-    labels = list(groups)
-    for i, label in enumerate(labels):
-        values = groups[label]
+    solutions = list(groups)
+    for i, solution in enumerate(solutions):
+        values = groups[solution]
         axes.plot(np.full(len(values), i) + np.linspace(-0.08, 0.08, len(values)), values, "o", color="tab:blue", ms=4)
         axes.plot([i - 0.25, i + 0.25], [np.mean(values)] * 2, "-", color="black", lw=1.5)
     if target is not None:
@@ -295,7 +295,7 @@ def draw_validation(repeats: Table, response: str, label: str, target: float | N
         if target_sd:
             axes.axhspan(target - target_sd, target + target_sd, color="tab:green", alpha=0.12, label="± 1 sd")
         axes.legend(fontsize=7)
-    axes.set_xticks(range(len(labels)), [f"solution {label}" for label in labels], fontsize=8)
+    axes.set_xticks(range(len(solutions)), [f"solution {solution}" for solution in solutions], fontsize=8)
     axes.set_ylabel(label)
     axes.set_title("Validation repeats (bar: mean)", fontsize=9)
     return _save(figure, path)
