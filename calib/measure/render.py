@@ -17,7 +17,7 @@ import numpy as np
 
 from calib.errors import MeasureError
 
-__all__ = ["check_particles", "pile_render_scale", "render_pile"]
+__all__ = ["check_particles", "horizontal_extent_m", "pile_render_scale", "render_pile"]
 
 #: Fraction of the image width and height the pile may fill when the scale is automatic.
 FILL_WIDTH, FILL_HEIGHT = 0.8, 0.6
@@ -64,14 +64,18 @@ def _axes(view_axis: str) -> int:
     return 1 if view_axis == "x" else 0
 
 
-def _horizontal_extent(horizontal: np.ndarray, radii: np.ndarray) -> tuple[float, float]:
-    """Left and right end of everything on the plate.
+def horizontal_extent_m(
+    positions_m: np.ndarray, radii_m: np.ndarray, *, view_axis: Literal["x", "y"] = "y"
+) -> tuple[float, float]:
+    """Left and right end, in metres, of everything on the plate in the side view along ``view_axis``.
 
     Every sphere is in the frame: straws and a skirt of grains spread over the plate touch the
     pile, so a frame that cut off even the outermost 0.5 % left the pile touching the image
     border (measured as "cut by the border": 13 of 20 side views of 10 quick rice-straw piles, all
     10 of 5 quick soil piles with a skirt).
     """
+    horizontal = np.asarray(positions_m, dtype=float)[:, _axes(view_axis)]
+    radii = np.asarray(radii_m, dtype=float)
     return float(np.min(horizontal - radii)), float(np.max(horizontal + radii))
 
 
@@ -85,8 +89,7 @@ def pile_render_scale(
 ) -> float:
     """The automatic scale of :func:`render_pile`: pixels per metre fitting the pile in the image."""
     positions, radii = check_particles(positions_m, radii_m)
-    horizontal = positions[:, _axes(view_axis)]
-    low, high = _horizontal_extent(horizontal, radii)
+    low, high = horizontal_extent_m(positions, radii, view_axis=view_axis)
     width_m = high - low
     base = float(np.min(positions[:, 2] - radii)) if base_z is None else float(base_z)
     height_m = float(np.max(positions[:, 2] + radii) - base)
@@ -150,7 +153,7 @@ def render_pile(
         )
     horizontal = positions[:, _axes(view_axis)]
     base = float(np.min(positions[:, 2] - radii)) if base_z is None else float(base_z)
-    centre = 0.5 * sum(_horizontal_extent(horizontal, radii))
+    centre = 0.5 * sum(horizontal_extent_m(positions, radii, view_axis=view_axis))
     plate_row = PLATE_ROW * height_px
     x_px = width_px / 2 + (horizontal - centre) * px_per_m
     y_px = plate_row - (positions[:, 2] - base) * px_per_m

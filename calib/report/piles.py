@@ -53,14 +53,15 @@ def simulated_picture(particles: dict, px_per_mm: float | None, title: str) -> P
         profile_angle,
         render_pile,
     )
-    from calib.measure.render import FILL_HEIGHT, FILL_WIDTH
+    from calib.measure.render import FILL_HEIGHT, FILL_WIDTH, horizontal_extent_m
 
     positions, radii = particles["positions"], particles["radii"]
     base = float(np.min(positions[:, 2] - radii))
     try:
         if px_per_mm:
             px_per_m = px_per_mm * 1000.0
-            width_m = float(np.ptp(np.concatenate([positions[:, 0] - radii, positions[:, 0] + radii])))
+            low, high = horizontal_extent_m(positions, radii)  # the frame render_pile fills
+            width_m = high - low
             height_m = float(np.max(positions[:, 2] + radii) - base)
             # a photograph's frame at least, with room beside the pile for the plate's shoulders
             size = (max(1280, math.ceil(width_m * px_per_m / (FILL_WIDTH - 0.1))),
