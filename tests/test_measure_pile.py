@@ -206,3 +206,25 @@ def test_bad_images_raise_a_one_line_error(make, message):
     text = str(caught.value)
     assert message in text and text.startswith("photo.jpg: ") and "\n" not in text
     assert caught.value.exit_code == 2
+
+
+@pytest.mark.parametrize("scale", [0.6, 1.0, 2.0])
+def test_overlay_text_sits_on_its_outline(scale):
+    """The coloured letters lie inside their black outline along the whole line.
+
+    With OpenCV 5 a thicker black copy underneath drifted out of register: the advance of its
+    glyphs grows with the stroke, and by the end of a warning line the yellow text stood
+    some 20 px short of its outline.
+    """
+    from calib.measure.overlay import YELLOW, _text
+
+    canvas = np.full((240, 1600, 3), 235, np.uint8)
+    _text(canvas, "WARNING: right flank: R2 0.920 below 0.95 (low-confidence fit)", (10, 120), scale, YELLOW)
+    yellow = (canvas[..., 2] > 200) & (canvas[..., 1] > 150) & (canvas[..., 0] < 100)
+    black = canvas.max(axis=2) < 60
+    ys, xs = np.nonzero(yellow)
+    bys, bxs = np.nonzero(black)
+    margin = 2 * max(1, round(scale)) + 1
+    assert xs.size and bxs.size
+    assert abs(int(xs.max()) - int(bxs.max())) <= margin and abs(int(xs.min()) - int(bxs.min())) <= margin
+    assert abs(int(ys.max()) - int(bys.max())) <= margin and abs(int(ys.min()) - int(bys.min())) <= margin

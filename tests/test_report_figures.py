@@ -19,3 +19,36 @@ def test_the_validation_plot_labels_its_axis_with_the_response_not_the_last_solu
     axes = saved[0].axes[0]
     assert axes.get_ylabel() == "angle of repose (deg)"
     assert [t.get_text() for t in axes.get_xticklabels()] == ["solution 1", "solution 3"]
+
+
+def test_the_simulated_pile_states_its_view_the_runs_response_and_the_profile_apart(tmp_path):
+    """One rendered side view is not the run's response: the picture gives the three figures apart.
+
+    The report used to title a straw pile "angle of repose 19.53°" (its one side view) beside a
+    table giving the run 28.21°, with the overlay's own labels too small to read.
+    """
+    import numpy as np
+
+    from calib.measure import (
+        measure_pile_image,
+        pile_render_scale,
+        profile_angle,
+        render_pile,
+        synthetic_sphere_pile,
+    )
+    from calib.report.piles import pile_comparison, simulated_picture
+
+    pile = synthetic_sphere_pile(rng=5, n_spheres=600, angle_deg=30.0)
+    particles = {"positions": pile.positions, "radii": pile.radii}
+    picture = simulated_picture(particles, None, "Simulated: run abc", ("repose_angle_deg", 28.21))
+    base = float(np.min(pile.positions[:, 2] - pile.radii))
+    scale = pile_render_scale(pile.positions, pile.radii, image_size=(1280, 720), base_z=base)
+    view = measure_pile_image(render_pile(pile.positions, pile.radii, px_per_m=scale, image_size=(1280, 720),
+                                          base_z=base), px_per_mm=scale / 1000.0, min_points=20)
+    assert picture.subtitle.startswith(f"side view as a photograph: {view.repose_angle_deg:.2f}°")
+    assert "the run's repose_angle_deg: 28.21° (silhouettes from 12 directions)" in picture.note
+    profile = profile_angle(pile.positions, pile.radii, base_z=base)
+    assert f"radial profile of the particles: {profile.repose_angle_deg:.2f}°" in picture.note
+    assert pile_comparison(None, picture, tmp_path / "piles.png").is_file()
+    # without a known response the picture still names the view and the profile
+    assert "the run's" not in simulated_picture(particles, None, "Simulated", None).note

@@ -50,19 +50,29 @@ def _extended(segment, fraction: float = 0.12):
 
 
 def _text(canvas: np.ndarray, text: str, origin: tuple[int, int], scale: float, colour) -> None:
+    """``text`` in ``colour`` with a black outline, readable on light and dark pictures.
+
+    The outline is the same text, at the same thickness, shifted by a pixel or two in eight
+    directions: OpenCV 5 sets its glyphs' advance by the stroke thickness, so a thicker
+    black copy underneath (the usual outline) drifts out of register along the line.
+    """
     thickness = max(1, int(round(2 * scale)))
-    cv2.putText(
-        canvas, text, origin, cv2.FONT_HERSHEY_SIMPLEX, scale, BLACK, thickness + 2, cv2.LINE_AA
-    )
-    cv2.putText(
-        canvas, text, origin, cv2.FONT_HERSHEY_SIMPLEX, scale, colour, thickness, cv2.LINE_AA
-    )
+    reach = max(1, int(round(scale)))
+    x, y = origin
+    for dx in (-reach, 0, reach):
+        for dy in (-reach, 0, reach):
+            if dx or dy:
+                cv2.putText(canvas, text, (x + dx, y + dy), cv2.FONT_HERSHEY_SIMPLEX, scale, BLACK,
+                            thickness, cv2.LINE_AA)
+    cv2.putText(canvas, text, origin, cv2.FONT_HERSHEY_SIMPLEX, scale, colour, thickness, cv2.LINE_AA)
 
 
-def _draw_fit(canvas: np.ndarray, fit: FlankFit, label: str, scale: float, line_px: int) -> None:
+def _draw_fit(canvas: np.ndarray, fit: FlankFit, label: str, scale: float, line_px: int, labels: bool = True) -> None:
     """The fitted line, and its angle and R² written beside it, outside the pile."""
     start, end = _extended(fit.segment)
     cv2.line(canvas, _point(start), _point(end), GREEN, line_px, cv2.LINE_AA)
+    if not labels:
+        return
     (x0, y0), (x1, y1) = fit.segment
     text = f"{label} {fit.angle_deg:.2f} deg  R2 {fit.r2:.4f}"
     size = 0.6 * scale
@@ -85,7 +95,8 @@ def _banner(canvas: np.ndarray, lines: list[str], warnings: tuple[str, ...], sca
         _text(canvas, f"WARNING: {warning}", (int(12 * scale), y), 0.6 * scale, YELLOW)
 
 
-def draw_overlay(image: np.ndarray, result: PileResult | DrumResult) -> np.ndarray:
+def draw_overlay(image: np.ndarray, result: PileResult | DrumResult, *, labels: bool = True,
+                 line_px: int | None = None) -> np.ndarray:
     """Draw a measurement on a copy of the image it was measured on.
 
     Parameters
@@ -94,6 +105,11 @@ def draw_overlay(image: np.ndarray, result: PileResult | DrumResult) -> np.ndarr
         The measured image (gray, BGR or BGRA).
     result : PileResult or DrumResult
         An image measurement (``method == "image"`` for piles).
+    labels : bool
+        Write the angles, R² and warnings on the picture (False: only the lines and points,
+        for a figure that states the numbers in its own, larger type).
+    line_px : int, optional
+        Width of the drawn lines in pixels (default: 2 per 720 px of the shorter side).
 
     Returns
     -------
@@ -103,14 +119,14 @@ def draw_overlay(image: np.ndarray, result: PileResult | DrumResult) -> np.ndarr
         raise ValueError("only image measurements can be drawn on an image (render the pile first)")
     canvas = _to_bgr(np.ascontiguousarray(image))
     scale = max(0.6, min(canvas.shape[:2]) / 720.0)
-    line_px = max(1, int(round(2 * scale)))
+    line_px = max(1, int(round(2 * scale))) if line_px is None else max(1, int(line_px))
     points = np.round(result.boundary_points).astype(np.int32).reshape(-1, 1, 2)
     if isinstance(result, PileResult):
         start, end = result.base_line
         cv2.line(canvas, _point(start), _point(end), BLUE, line_px, cv2.LINE_AA)
         cv2.polylines(canvas, [points], False, RED, max(1, line_px - 1), cv2.LINE_AA)
-        _draw_fit(canvas, result.left, "L", scale, line_px)
-        _draw_fit(canvas, result.right, "R", scale, line_px)
+        _draw_fit(canvas, result.left, "L", scale, line_px, labels)
+        _draw_fit(canvas, result.right, "R", scale, line_px, labels)
         lines = [
             f"angle of repose {result.repose_angle_deg:.2f} deg",
             f"left {result.left_angle_deg:.2f}  right {result.right_angle_deg:.2f}"
@@ -130,7 +146,8 @@ def draw_overlay(image: np.ndarray, result: PileResult | DrumResult) -> np.ndarr
             f"dynamic angle {result.repose_angle_deg:.2f} deg  R2 {result.surface.r2:.4f}",
             f"halves {result.left.angle_deg:.2f} / {result.right.angle_deg:.2f}  rising {result.rising_side}",
         ]
-    _banner(canvas, lines, result.warnings, scale)
+    if labels:
+        _banner(canvas, lines, result.warnings, scale)
     return canvas
 
 

@@ -269,10 +269,30 @@ def _comparison(study: StudyFiles, figures: FigureWriter, run_id: str) -> list[d
         mean = sum(angles) / len(angles)
         m = with_overlay[min(range(len(angles)), key=lambda i: abs(angles[i] - mean))]
         measured = measured_picture(m.overlay, m.result, f"Measured: {m.name}")
-    simulated = simulated_picture(particles, measured.px_per_mm if measured else None, f"Simulated: run {run_id}")
-    scale = "at the same scale" if measured and measured.px_per_mm else "(no photograph with a scale)"
-    return figures.add("validation_piles.png", f"Measured photograph and simulated pile, both with overlays, {scale}",
-                       pile_comparison, measured, simulated)
+    simulated = simulated_picture(particles, measured.px_per_mm if measured else None, f"Simulated: run {run_id}",
+                                  _run_response(study, run_id))
+    lines = "boundary red, fitted flanks green, base line blue"
+    if measured is None:
+        caption = (f"The chosen solution's first validation pile, rendered from the side and measured as a "
+                   f"photograph ({lines}); the study has no measured photograph")
+    elif measured.px_per_mm:
+        caption = f"Measured photograph and simulated pile at the same scale ({lines})"
+    else:
+        caption = f"Measured photograph (in pixels: it has no scale) and simulated pile ({lines})"
+    return figures.add("validation_piles.png", caption, pile_comparison, measured, simulated)
+
+
+def _run_response(study: StudyFiles, run_id: str) -> tuple[str, float] | None:
+    """The response name and value a validation repeat recorded for ``run_id`` (None if unknown)."""
+    repeats = study.stage_file("validation", "repeats.csv")
+    name = (study.stage_file("validation", "summary.json") or {}).get("response") or "response"
+    if repeats is None or "run_id" not in repeats.columns or "response" not in repeats.columns:
+        return None
+    for row in repeats.rows:
+        value = as_float(row.get("response"))
+        if row.get("run_id") == run_id and value is not None:
+            return str(name), value
+    return None
 
 
 def _info(study: StudyFiles) -> StudyInfo:

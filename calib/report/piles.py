@@ -22,6 +22,9 @@ from calib.errors import CalibError, ReportError
 
 __all__ = ["PilePicture", "measured_picture", "pile_comparison", "simulated_picture"]
 
+#: characters per line of the text over and under a panel, by the number of panels (8-9 pt type)
+LINE_CHARS = {1: 100, 2: 62}
+
 
 @dataclass(frozen=True)
 class PilePicture:
@@ -32,6 +35,7 @@ class PilePicture:
     px_per_mm: float | None
     title: str
     note: str = ""
+    subtitle: str = ""  # under the title; default: the measured angle of repose
 
     def extent_mm(self) -> tuple[float, float, float, float] | None:
         """(left, right, bottom, top) of the image in mm about the pile centre on its base."""
@@ -44,8 +48,16 @@ class PilePicture:
         return (-cx / s, (width - cx) / s, -(height - cy) / s, cy / s)
 
 
-def simulated_picture(particles: dict, px_per_mm: float | None, title: str) -> PilePicture:
-    """Render a run's final pile at ``px_per_mm`` (automatic if None), measure it, draw it."""
+def simulated_picture(particles: dict, px_per_mm: float | None, title: str,
+                      response: tuple[str, float] | None = None) -> PilePicture:
+    """Render a run's final pile at ``px_per_mm`` (automatic if None), measure it, draw it.
+
+    One side view of a pile is not the run's response: the cylinder lift's
+    ``repose_angle_deg`` is the mean over its silhouettes seen from 12 directions. So the
+    picture states the three figures apart: this view measured as a photograph (the lines
+    drawn), the run's response (``response``: name and value, if known) and the radial
+    profile of the particles themselves, with the view's warnings written out in the note.
+    """
     from calib.measure import (
         draw_overlay,
         measure_pile_image,
@@ -72,15 +84,22 @@ def simulated_picture(particles: dict, px_per_mm: float | None, title: str) -> P
         rendering = render_pile(positions, radii, px_per_m=px_per_m, image_size=size, base_z=base)
     except CalibError as exc:
         raise ReportError(f"{title}: the particle file cannot be rendered ({exc})") from None
-    note = ""
+    figures = [f"the run's {response[0]}: {response[1]:.2f}° (silhouettes from 12 directions)"] if response else []
+    subtitle = ""
     try:
         result = measure_pile_image(rendering, px_per_mm=px_per_m / 1000.0, source=title, min_points=20)
-        image, data = draw_overlay(rendering, result), result.to_dict()
+        # lines thick enough to see at the width a report gives the picture (about a third)
+        image, data = draw_overlay(rendering, result, labels=False, line_px=max(3, size[0] // 250)), result.to_dict()
+        subtitle = (f"side view as a photograph: {result.repose_angle_deg:.2f}° "
+                    f"(L {result.left_angle_deg:.2f}°, R {result.right_angle_deg:.2f}°)")
         direct = profile_angle(positions, radii, base_z=base)
-        note = f"from the particles directly: {direct.repose_angle_deg:.2f}°"
+        figures.append(f"radial profile of the particles: {direct.repose_angle_deg:.2f}°")
+        figures += [f"side view: {warning}" for warning in result.warnings]
     except CalibError as exc:  # a pile the image method cannot read is shown, not hidden
-        image, data, note = rendering, None, f"the rendering could not be measured: {exc}"
-    return PilePicture(np.ascontiguousarray(image[..., ::-1]), data, px_per_m / 1000.0, title, note)
+        image, data = rendering, None
+        figures.append(f"the rendering could not be measured: {exc}")
+    return PilePicture(np.ascontiguousarray(image[..., ::-1]), data, px_per_m / 1000.0, title, "; ".join(figures),
+                       subtitle)
 
 
 def measured_picture(overlay_png: Path, result: dict, title: str) -> PilePicture:
@@ -99,14 +118,18 @@ def measured_picture(overlay_png: Path, result: dict, title: str) -> PilePicture
     return PilePicture(image, result, scale, title, note)
 
 
-def _show(axes, picture: PilePicture, use_mm: bool) -> None:
+def _heading_lines(picture: PilePicture, width_chars: int) -> list[str]:
+    angle = (picture.result or {}).get("repose_angle_deg")
+    subtitle = picture.subtitle or (f"angle of repose {angle:.2f}°" if isinstance(angle, (int, float)) else "")
+    return textwrap.wrap(picture.title, width_chars) + (textwrap.wrap(subtitle, width_chars) if subtitle else [])
+
+
+def _show(axes, picture: PilePicture, use_mm: bool, width_chars: int) -> None:
     extent = picture.extent_mm() if use_mm else None
     axes.imshow(picture.image, extent=extent)
-    angle = (picture.result or {}).get("repose_angle_deg")
-    heading = picture.title + (f"\nangle of repose {angle:.2f}°" if isinstance(angle, (int, float)) else "")
-    axes.set_title(heading, fontsize=9)
+    axes.set_title("\n".join(_heading_lines(picture, width_chars)), fontsize=9)
     label = "mm from the pile axis" if extent else "pixels"
-    axes.set_xlabel(label + (f"\n{textwrap.fill(picture.note, 70)}" if picture.note else ""), fontsize=8)
+    axes.set_xlabel(label + (f"\n{textwrap.fill(picture.note, width_chars)}" if picture.note else ""), fontsize=8)
 
 
 def _common_window(pictures: list[PilePicture]) -> tuple[float, float, float, float]:
@@ -132,14 +155,21 @@ def pile_comparison(measured: PilePicture | None, simulated: PilePicture, path: 
     window = _common_window(pictures) if use_mm else None
     if window is not None:  # panels of the window's shape, with room for titles and labels
         aspect = (window[3] - window[2]) / (window[1] - window[0])
-        height = min(max(4.6 * aspect + 1.5, 2.8), 7.0)
+        panel_in = 9.0 if len(pictures) == 1 else 4.6  # width of one panel (inches)
+        height = min(max(panel_in * aspect + 1.5, 2.8), 7.0)
     else:
         height = 4.2
+    # room under the panels for the longest note (wrapped as _show wraps it, 8 pt lines)
+    width_chars = LINE_CHARS[len(pictures)]
+    note_lines = max(len(textwrap.wrap(p.note, width_chars)) if p.note else 0 for p in pictures)
+    bottom_in = 0.55 + 0.14 * note_lines
+    top_in = 0.2 + 0.16 * max(len(_heading_lines(p, width_chars)) for p in pictures)
+    height += max(0.0, bottom_in - 0.9) + max(0.0, top_in - 0.6)
     figure = Figure(figsize=(10.0, height))
-    figure.subplots_adjust(left=0.07, right=0.98, bottom=0.9 / height, top=1 - 0.6 / height, wspace=0.15)
+    figure.subplots_adjust(left=0.07, right=0.98, bottom=bottom_in / height, top=1 - top_in / height, wspace=0.15)
     panels = figure.subplots(1, len(pictures), squeeze=False)[0]
     for axes, picture in zip(panels, pictures, strict=True):
-        _show(axes, picture, use_mm)
+        _show(axes, picture, use_mm, width_chars)
     if window is not None:
         for axes in panels:  # one window for both: the same mm per inch in each panel
             axes.set_xlim(window[0], window[1])
