@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Set up calib on Debian 12 (run as root): Debian's YADE, system libraries for the PDF
 # report, poppler-utils for the report tests, and the project's virtual environment at
-# .venv/ (so .venv/bin/calib is the CLI). Safe to run again.
+# .venv/ (so .venv/bin/calib is the CLI), at the versions of constraints.txt. Safe to run again.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -24,5 +24,5 @@ if [ ! -x .venv/bin/python ]; then
     python3 -m venv .venv
 fi
 .venv/bin/python -m pip install -q --upgrade pip
-.venv/bin/python -m pip install -q -e ".[test]"
+.venv/bin/python -m pip install -q -c constraints.txt -e ".[test]"
 .venv/bin/calib --version
