@@ -121,3 +121,19 @@ def test_snippet_defaults_are_flagged():
     assert "RESTITUTION_PP = 0.3\n" in text
     assert "DENSITY_KG_M3 = 228.0  # not in the study files: the rigs' default" in text
     compile(text, "snippet", "exec")
+
+
+def test_particle_parameters_are_those_of_the_runs_shape(full):
+    """A rod run's particle table lists the rods' parameters, not a seed cluster's (the run's
+    resolved parameters carry every shape's defaults)."""
+    from calib.report.context import _info, material_section
+    from calib.report.figures import FigureWriter
+
+    study = read_study(full)
+    resolved = {"shape": "rod", "sphere_radius_m": 0.00285, "rod_lengths_m": [0.02, 0.04], "size_ratio_min": 1.0,
+                "cluster_spheres": 24, "cluster_length_m": 0.006}
+    keys = [row[0] for row in material_section(study, FigureWriter(None), _info(study), resolved)["particle_params"]["rows"]]
+    assert keys == ["shape", "sphere_radius_m", "rod_lengths_m", "size_ratio_min"]
+    resolved["shape"] = "cluster"
+    keys = [row[0] for row in material_section(study, FigureWriter(None), _info(study), resolved)["particle_params"]["rows"]]
+    assert keys == ["shape", "sphere_radius_m", "size_ratio_min", "cluster_spheres", "cluster_length_m"]

@@ -123,6 +123,15 @@ def _is_particle_key(key: str) -> bool:
     return key in _PARTICLE_KEYS or key.startswith(_PARTICLE_PREFIXES)
 
 
+def _applies_to_shape(key: str, shape) -> bool:
+    """Whether a particle parameter shapes particles of ``shape`` (a rod run has no cluster size)."""
+    if key.startswith("rod_"):
+        return shape in (None, "rod")
+    if key.startswith("cluster_"):
+        return shape in (None, "cluster")
+    return True
+
+
 def _param_table(params: Mapping, caption: str) -> dict | None:
     rows = []
     for key, value in params.items():
@@ -200,7 +209,8 @@ def material_section(study: StudyFiles, figures: FigureWriter, info: StudyInfo, 
                                        if clumped else "Particle model, as the material file declares it",
                                        draw_particle_model, particles if clumped else None, shape),
         "particle_params": _param_table({k: v for k, v in resolved.items() if _is_particle_key(k)
-                                         and not k.startswith("wall_") and k not in _MATERIAL_KEYS},
+                                         and not k.startswith("wall_") and k not in _MATERIAL_KEYS
+                                         and _applies_to_shape(k, resolved.get("shape"))},
                                         "Particle model parameters of the runs"),
         "rig": {"name": cell(rig.get("name")), "description": info.description},
         "rig_table": _param_table(rig_params, "Rig geometry and operating conditions"),
