@@ -137,3 +137,17 @@ def test_particle_parameters_are_those_of_the_runs_shape(full):
     resolved["shape"] = "cluster"
     keys = [row[0] for row in material_section(study, FigureWriter(None), _info(study), resolved)["particle_params"]["rows"]]
     assert keys == ["shape", "sphere_radius_m", "size_ratio_min", "cluster_spheres", "cluster_length_m"]
+
+
+def test_a_single_material_run_lists_no_second_materials_parameters(full):
+    """The rig table leaves out the defaults of a mixture's materials 2 and 3 unless the run mixes them."""
+    from calib.report.context import _info, material_section
+    from calib.report.figures import FigureWriter
+
+    study = read_study(full)
+    resolved = {"cylinder_radius_m": 0.04, "mixture_mass_fractions": [1.0], "m2_shape": "sphere", "m3_density_kg_m3": 228.0}
+    rows = material_section(study, FigureWriter(None), _info(study), resolved)["rig_table"]["rows"]
+    assert [row[0] for row in rows] == ["cylinder_radius_m", "mixture_mass_fractions"]
+    resolved["mixture_mass_fractions"] = [0.5, 0.5]
+    rows = material_section(study, FigureWriter(None), _info(study), resolved)["rig_table"]["rows"]
+    assert [row[0] for row in rows] == ["cylinder_radius_m", "mixture_mass_fractions", "m2_shape"]
