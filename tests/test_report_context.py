@@ -151,3 +151,18 @@ def test_a_single_material_run_lists_no_second_materials_parameters(full):
     resolved["mixture_mass_fractions"] = [0.5, 0.5]
     rows = material_section(study, FigureWriter(None), _info(study), resolved)["rig_table"]["rows"]
     assert [row[0] for row in rows] == ["cylinder_radius_m", "mixture_mass_fractions", "m2_shape"]
+
+
+def test_fidelity_table_gives_what_the_runs_used_and_the_rig_table_does_not_repeat_it(full, tmp_path):
+    """A preset's keys are listed once, in the fidelity table, with the study's change marked."""
+    from calib.report.context import _info, material_section
+    from calib.report.figures import FigureWriter
+
+    study = read_study(full)
+    study.study["rig"] = {"name": "cylinder_lift", "fidelity": "quick"}
+    resolved = {"cylinder_radius_m": 0.04, "particle_count": 300, "stiffness_scale": 0.03, "timestep_basis": "clump"}
+    material = material_section(study, FigureWriter(None), _info(study), resolved)
+    assert [row[0] for row in material["rig_table"]["rows"]] == ["cylinder_radius_m"]
+    fidelity = {row[0]: row[1] for row in material["fidelity"]["rows"]}
+    assert fidelity["preset"] == "quick" and fidelity["timestep_basis"] == "clump"
+    assert fidelity["particle_count"] == "300 (preset 150)"

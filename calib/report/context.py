@@ -162,9 +162,12 @@ def _fidelity(doc: dict, resolved: Mapping) -> tuple[str, dict]:
         from calib.sim.fidelity import fidelity_params
 
         try:
-            params.update(fidelity_params(str(rig["name"]), name))
+            preset = fidelity_params(str(rig["name"]), name)
         except CalibError:
-            pass
+            preset = {}
+        for key, value in preset.items():  # what the runs used, and the preset's value if the study changed it
+            used = resolved.get(key, value)
+            params[key] = used if used == value else f"{cell(used)} (preset {cell(value)})"
     params.update({k: resolved[k] for k in _NUMERIC_KEYS if k in resolved and k != "seed"})
     if rig.get("timeout_s") is not None:
         params["timeout_s"] = rig["timeout_s"]
@@ -204,7 +207,8 @@ def material_section(study: StudyFiles, figures: FigureWriter, info: StudyInfo, 
     factor_names = {f["name"] for f in info.factors}
     rig_params = {k: v for k, v in resolved.items()
                   if not _is_particle_key(k) and k not in _CONTACT_KEYS and k not in _NUMERIC_KEYS
-                  and k not in factor_names and _in_mixture(k, resolved)}
+                  and k not in factor_names and _in_mixture(k, resolved)
+                  and k not in _fidelity(doc, resolved)[1]}  # the fidelity table gives those
     stages = doc.get("stages") if isinstance(doc.get("stages"), Mapping) else {s: doc[s] for s in STAGES if s in doc}
     target = doc.get("target") if isinstance(doc.get("target"), Mapping) else {"value": doc.get("target")}
     return {
