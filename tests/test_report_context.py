@@ -166,3 +166,16 @@ def test_fidelity_table_gives_what_the_runs_used_and_the_rig_table_does_not_repe
     fidelity = {row[0]: row[1] for row in material["fidelity"]["rows"]}
     assert fidelity["preset"] == "quick" and fidelity["timestep_basis"] == "clump"
     assert fidelity["particle_count"] == "300 (preset 150)"
+
+
+def test_calibrated_table_leaves_out_unused_mixture_materials(full, tmp_path):
+    """The calibrated parameter table of a single-material run has no m2_/m3_ rows (a page of defaults)."""
+    import shutil
+
+    root = tmp_path / "study"
+    shutil.copytree(full, root)
+    doc = json.loads((root / "calibrated.json").read_text())
+    doc["rig_params"].update({"mixture_mass_fractions": [1.0], "m2_shape": "sphere", "m3_density_kg_m3": 228.0})
+    (root / "calibrated.json").write_text(json.dumps(doc))
+    rows = [row[0] for row in section(build_context(read_study(root)), "calibrated")["params"]["rows"]]
+    assert "mixture_mass_fractions" in rows and not [key for key in rows if key.startswith(("m2_", "m3_"))]

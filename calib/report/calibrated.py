@@ -12,7 +12,7 @@ from collections.abc import Mapping
 
 from calib import __version__
 from calib.report.formatting import DASH, as_float, cell, number, percent, table
-from calib.report.parameters import parameter_rows, yade_snippet
+from calib.report.parameters import in_mixture, parameter_rows, yade_snippet
 from calib.report.stages import StudyInfo
 from calib.report.study import StudyFiles
 
@@ -58,6 +58,7 @@ def calibrated_section(study: StudyFiles, info: StudyInfo, resolved: dict, mater
     full = material_params(materials[0]) if materials else {}
     full.update(resolved)
     full.update(params)
+    full = {k: v for k, v in full.items() if in_mixture(k, full)}
     fitted = set(info.fitted) or set(params)
     material = str(materials[0].get("name", "bulk")) if materials else "bulk"
     wall = str((materials[0].get("wall") or {}).get("name", "equipment")) if materials else "equipment"
@@ -72,7 +73,7 @@ def calibrated_section(study: StudyFiles, info: StudyInfo, resolved: dict, mater
                             cell(achieved.get("solution"))]], numeric_from=0),
         "params": table(["Parameter", "Value", "Unit", "", "EDEM name"],
                         parameter_rows(full, fitted & set(params), set(params) - fitted, material, wall),
-                        caption="Calibrated parameter table (every parameter of the validation runs)"),
+                        caption="Calibrated parameter table (every parameter of the validation runs but the unused materials of a mixture)"),
         "snippet": yade_snippet(full, material_name=material,
                                 header=f"{material}: calibrated by calib {provenance.get('calib_version', __version__)}, "
                                        f"study {info.name}"),

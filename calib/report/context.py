@@ -18,7 +18,6 @@ A section has ``number``, ``id`` (its template ``reports/sections/<id>.html.j2``
 from __future__ import annotations
 
 import datetime as _dt
-import re
 from collections.abc import Mapping
 from dataclasses import asdict
 from pathlib import Path
@@ -40,6 +39,7 @@ from calib.report.formatting import (
     rows_of,
     table,
 )
+from calib.report.parameters import in_mixture
 from calib.report.sequential import is_sequential, sequential_section
 from calib.report.stages import (
     StudyInfo,
@@ -124,16 +124,6 @@ def _is_particle_key(key: str) -> bool:
     return key in _PARTICLE_KEYS or key.startswith(_PARTICLE_PREFIXES)
 
 
-def _in_mixture(key: str, resolved: Mapping) -> bool:
-    """False for the keys of a mixture's material k (``mk_...``) beyond the run's materials."""
-    match = re.match(r"m(\d+)_", key)
-    if not match:
-        return True
-    fractions = resolved.get("mixture_mass_fractions")
-    count = len(fractions) if isinstance(fractions, (list, tuple)) else 1
-    return int(match.group(1)) <= count
-
-
 def _applies_to_shape(key: str, shape) -> bool:
     """Whether a particle parameter shapes particles of ``shape`` (a rod run has no cluster size)."""
     if key.startswith("rod_"):
@@ -207,7 +197,7 @@ def material_section(study: StudyFiles, figures: FigureWriter, info: StudyInfo, 
     factor_names = {f["name"] for f in info.factors}
     rig_params = {k: v for k, v in resolved.items()
                   if not _is_particle_key(k) and k not in _CONTACT_KEYS and k not in _NUMERIC_KEYS
-                  and k not in factor_names and _in_mixture(k, resolved)
+                  and k not in factor_names and in_mixture(k, resolved)
                   and k not in _fidelity(doc, resolved)[1]}  # the fidelity table gives those
     stages = doc.get("stages") if isinstance(doc.get("stages"), Mapping) else {s: doc[s] for s in STAGES if s in doc}
     target = doc.get("target") if isinstance(doc.get("target"), Mapping) else {"value": doc.get("target")}

@@ -21,11 +21,26 @@ True
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 
 from calib.report.formatting import DASH, cell, param_label
 
-__all__ = ["EDEM_NAMES", "SNIPPET_DEFAULTS", "edem_name", "parameter_rows", "yade_snippet"]
+__all__ = ["EDEM_NAMES", "SNIPPET_DEFAULTS", "edem_name", "in_mixture", "parameter_rows", "yade_snippet"]
+
+
+def in_mixture(key: str, params: Mapping) -> bool:
+    """False for the keys of a mixture's material k (``mk_...``) beyond the run's materials.
+
+    >>> in_mixture("m2_shape", {"mixture_mass_fractions": [1.0]}), in_mixture("m2_shape", {"mixture_mass_fractions": [0.6, 0.4]})
+    (False, True)
+    """
+    match = re.match(r"m(\d+)_", key)
+    if not match:
+        return True
+    fractions = params.get("mixture_mass_fractions")
+    count = len(fractions) if isinstance(fractions, (list, tuple)) else 1
+    return int(match.group(1)) <= count
 
 #: Flat rig parameter -> (where it is in EDEM Creator, EDEM's field name).
 EDEM_NAMES: dict[str, tuple[str, str]] = {
