@@ -1,0 +1,115 @@
+"""Where a rig's time goes: YADE's timing of every engine, per step, for one or more engine trees.
+
+    .venv/bin/python benchmarks/engine_profile.py [--rig cylinder_lift] [--fidelity quick] [--seed 3]
+        [--material data/materials/rice_straw.toml] [--scripts DIR ...] [--rounds 2] [--out runs/bench]
+
+Each ``--scripts`` folder is a ``yade_scripts/`` tree (default: this checkout's; an older one
+comes from ``git archive REV yade_scripts | tar -x -C DIR``). The trees run the same rig, seed
+and fidelity in turn, ``--rounds`` times, with ``CALIB_YADE_TIMING=1`` (``O.timingEnabled``:
+YADE times each engine, which itself costs a few per cent). The script prints, per tree, each
+engine's microseconds per step (the median over the rounds) and its share of the engines'
+time, then whether the trees' results are the same bit for bit (metrics and final particles):
+a change meant to be faster only must leave them so. The machines are noisy: compare the trees
+within one run, not with another day's figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from calib.sim import simulate
+from calib.sim.materials import load_material
+
+ROOT = Path(__file__).resolve().parents[1]
+#: a top-level row of yade.timing.stats(): name, count, time in microseconds, share
+ROW = re.compile(r'^("?[A-Za-z_]\w*"?)\s+(\d+)\s+([\d.]+)us\s+([\d.]+)%')
+
+
+def engine_times_us(log_text: str) -> dict[str, float]:
+    """Each top-level engine's total time (µs) from the last timing table of a run's log."""
+    tables = log_text.split("Name ")
+    if len(tables) < 2:
+        raise SystemExit("no YADE timing table in the log: did the rig run with CALIB_YADE_TIMING=1?")
+    out = {}
+    for line in tables[-1].splitlines():
+        match = ROW.match(line)  # indented rows are the integrator's own parts: left out
+        if match and match.group(1) != "TOTAL":
+            out[match.group(1).strip('"')] = float(match.group(3))
+    return out
+
+
+def _same_run(a: Path, b: Path) -> bool:
+    import json
+
+    ra, rb = (json.loads((d / "result.json").read_text()) for d in (a, b))
+    if ra["metrics"] != rb["metrics"] or ra["steps"] != rb["steps"]:
+        return False
+    with np.load(a / "particles.npz") as pa, np.load(b / "particles.npz") as pb:
+        return all(np.array_equal(pa[k], pb[k]) for k in pa.files)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--rig", default="cylinder_lift")
+    ap.add_argument("--fidelity", default="quick")
+    ap.add_argument("--seed", type=int, default=3)
+    ap.add_argument("--material", default=str(ROOT / "data/materials/rice_straw.toml"))
+    ap.add_argument("--scripts", nargs="+", default=[str(ROOT / "yade_scripts")], metavar="DIR")
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--out", default=str(ROOT / "runs/bench"))
+    args = ap.parse_args(argv)
+    material = load_material(args.material)
+    base = Path(args.out) / ("profile-" + time.strftime("%Y%m%d-%H%M%S"))
+    per_step: dict[int, dict[str, list[float]]] = {i: {} for i in range(len(args.scripts))}
+    walls: dict[int, list[float]] = {i: [] for i in range(len(args.scripts))}
+    dirs: dict[int, Path] = {}
+    saved = {k: os.environ.get(k) for k in ("CALIB_YADE_SCRIPTS", "CALIB_YADE_TIMING")}
+    try:
+        os.environ["CALIB_YADE_TIMING"] = "1"
+        for round_ in range(args.rounds):
+            for i, tree in enumerate(args.scripts):
+                os.environ["CALIB_YADE_SCRIPTS"] = str(Path(tree).resolve())
+                folder = base / f"tree{i}" / f"round{round_}"
+                out = simulate(args.rig, material=material, fidelity=args.fidelity, seed=args.seed, run_dir=folder)
+                dirs.setdefault(i, folder)
+                walls[i].append(out["wall_s"])
+                for name, total in engine_times_us((folder / "log.txt").read_text()).items():
+                    per_step[i].setdefault(name, []).append(total / out["steps"])
+                print(f"tree {i} round {round_}: {out['steps']} steps, {out['wall_s']:.1f} s wall", flush=True)
+    finally:
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+    names = list(per_step[0])
+    print(f"\n{args.rig} {args.fidelity} seed {args.seed}: microseconds per step (median of {args.rounds}), share")
+    print(f"{'engine':16s}" + "".join(f"{'tree ' + str(i):>20s}" for i in per_step))
+    totals = {i: sum(statistics.median(v) for v in per_step[i].values()) for i in per_step}
+    for name in names:
+        cells = []
+        for i in per_step:
+            us = statistics.median(per_step[i].get(name, [0.0]))
+            cells.append(f"{us:11.1f} {100 * us / totals[i]:6.1f} %")
+        print(f"{name:16s}" + "".join(f"{c:>20s}" for c in cells))
+    print(f"{'all engines':16s}" + "".join(f"{totals[i]:11.1f} {'':8s}" for i in per_step))
+    print(f"{'wall s (median)':16s}" + "".join(f"{statistics.median(walls[i]):11.1f} {'':8s}" for i in per_step))
+    for i in list(per_step)[1:]:
+        same = _same_run(dirs[0], dirs[i])
+        print(f"tree {i} / tree 0: engines {totals[i] / totals[0]:.3f}x the time per step; "
+              f"results {'identical' if same else 'DIFFERENT'} bit for bit")
+    for i, tree in enumerate(args.scripts):
+        print(f"tree {i}: {tree}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
