@@ -36,19 +36,43 @@ def test_the_simulated_pile_states_its_view_the_runs_response_and_the_profile_ap
         render_pile,
         synthetic_sphere_pile,
     )
-    from calib.report.piles import pile_comparison, simulated_picture
+    from calib.report.piles import (
+        _turned,
+        pile_comparison,
+        representative_view_deg,
+        simulated_picture,
+    )
 
     pile = synthetic_sphere_pile(rng=5, n_spheres=600, angle_deg=30.0)
     particles = {"positions": pile.positions, "radii": pile.radii}
     picture = simulated_picture(particles, None, "Simulated: run abc", ("repose_angle_deg", 28.21))
+    turned = _turned(pile.positions, representative_view_deg(pile.positions, pile.radii, 28.21))
     base = float(np.min(pile.positions[:, 2] - pile.radii))
-    scale = pile_render_scale(pile.positions, pile.radii, image_size=(1280, 720), base_z=base)
-    view = measure_pile_image(render_pile(pile.positions, pile.radii, px_per_m=scale, image_size=(1280, 720),
+    scale = pile_render_scale(turned, pile.radii, image_size=(1280, 720), base_z=base)
+    view = measure_pile_image(render_pile(turned, pile.radii, px_per_m=scale, image_size=(1280, 720),
                                           base_z=base), px_per_mm=scale / 1000.0, min_points=20)
-    assert picture.subtitle.startswith(f"side view as a photograph: {view.repose_angle_deg:.2f}°")
+    assert picture.subtitle.startswith("side view at ")
+    assert f"closest to the run's mean) as a photograph: {view.repose_angle_deg:.2f}°" in picture.subtitle
     assert "the run's repose_angle_deg: 28.21° (silhouettes from 12 directions)" in picture.note
     profile = profile_angle(pile.positions, pile.radii, base_z=base)
-    assert f"radial profile of the particles: {profile.repose_angle_deg:.2f}°" in picture.note
+    assert f"radial profile of the particles (profile_angle_deg): {profile.repose_angle_deg:.2f}°" in picture.note
     assert pile_comparison(None, picture, tmp_path / "piles.png").is_file()
     # without a known response the picture still names the view and the profile
     assert "the run's" not in simulated_picture(particles, None, "Simulated", None).note
+
+
+def test_the_view_shown_is_the_one_that_reads_the_runs_mean():
+    """An oval heap, steep across x and gentle across y: the view is chosen by the angle it must show."""
+    import numpy as np
+
+    from calib.measure import synthetic_sphere_pile
+    from calib.report.piles import representative_view_deg
+    from calib.sim.pile_angle import silhouette_angle
+
+    pile = synthetic_sphere_pile(rng=2, n_spheres=1500, angle_deg=40.0)
+    oval = pile.positions * np.array([1.0, 2.0, 1.0])  # the y flanks half as steep
+    steep = silhouette_angle(oval, pile.radii, n_views=1).repose_angle_deg
+    gentle = silhouette_angle(oval[:, [1, 0, 2]], pile.radii, n_views=1).repose_angle_deg
+    assert steep > gentle + 10
+    assert representative_view_deg(oval, pile.radii, steep, flank_fit="band") == 0.0
+    assert representative_view_deg(oval, pile.radii, gentle, flank_fit="band") == 90.0

@@ -284,12 +284,13 @@ def _comparison(study: StudyFiles, figures: FigureWriter, run_id: str) -> list[d
         mean = sum(angles) / len(angles)
         m = with_overlay[min(range(len(angles)), key=lambda i: abs(angles[i] - mean))]
         measured = measured_picture(m.overlay, m.result, f"Measured: {m.name}")
+    run_params = (study.run_result(run_id) or {}).get("params") or {}
     simulated = simulated_picture(particles, measured.px_per_mm if measured else None, f"Simulated: run {run_id}",
-                                  _run_response(study, run_id))
+                                  _run_response(study, run_id), str(run_params.get("pile_flank_fit", "band")))
     lines = "boundary red, fitted flanks green, base line blue"
     if measured is None:
-        caption = (f"The chosen solution's first validation pile, rendered from the side and measured as a "
-                   f"photograph ({lines}); the study has no measured photograph")
+        caption = (f"The chosen solution's first validation pile, rendered from the side that shows the run's "
+                   f"mean and measured as a photograph ({lines}); the study has no measured photograph")
     elif measured.px_per_mm:
         caption = f"Measured photograph and simulated pile at the same scale ({lines})"
     else:

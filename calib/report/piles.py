@@ -20,7 +20,7 @@ import numpy as np
 
 from calib.errors import CalibError, ReportError
 
-__all__ = ["PilePicture", "measured_picture", "pile_comparison", "simulated_picture"]
+__all__ = ["PilePicture", "measured_picture", "pile_comparison", "representative_view_deg", "simulated_picture"]
 
 #: characters per line of the text over and under a panel, by the number of panels (8-9 pt type)
 LINE_CHARS = {1: 100, 2: 62}
@@ -48,8 +48,42 @@ class PilePicture:
         return (-cx / s, (width - cx) / s, -(height - cy) / s, cy / s)
 
 
+def representative_view_deg(positions_m: np.ndarray, radii_m: np.ndarray, angle_deg: float, *,
+                            n_views: int = 12, flank_fit: str = "window") -> float:
+    """The direction (degrees about the vertical) of the side view whose silhouette reads
+    closest to ``angle_deg``: of the rig's ``n_views`` views, the one that shows the run's mean.
+
+    View 0 looks along y (x across the picture, as :func:`calib.measure.render_pile`); view k
+    is turned by 180° k / n_views. A view whose silhouette cannot be read is passed over.
+    """
+    from calib.errors import MeasureError
+    from calib.sim.pile_angle import silhouette_angle
+
+    best, best_gap = 0.0, math.inf
+    for k in range(n_views):
+        phi = 180.0 * k / n_views
+        try:
+            reading = silhouette_angle(_turned(positions_m, phi), radii_m, n_views=1, flank_fit=flank_fit)
+        except MeasureError:
+            continue
+        gap = abs(reading.repose_angle_deg - angle_deg)
+        if gap < best_gap:
+            best, best_gap = phi, gap
+    return best
+
+
+def _turned(positions_m: np.ndarray, view_deg: float) -> np.ndarray:
+    """Positions turned about the vertical so that the view ``view_deg`` looks along y."""
+    if not view_deg:
+        return positions_m
+    phi = math.radians(view_deg)
+    x, y = positions_m[:, 0], positions_m[:, 1]
+    return np.column_stack([x * math.cos(phi) + y * math.sin(phi), -x * math.sin(phi) + y * math.cos(phi),
+                            positions_m[:, 2]])
+
+
 def simulated_picture(particles: dict, px_per_mm: float | None, title: str,
-                      response: tuple[str, float] | None = None) -> PilePicture:
+                      response: tuple[str, float] | None = None, flank_fit: str = "window") -> PilePicture:
     """Render a run's final pile at ``px_per_mm`` (automatic if None), measure it, draw it.
 
     One side view of a pile is not the run's response: the cylinder lift's
@@ -57,6 +91,9 @@ def simulated_picture(particles: dict, px_per_mm: float | None, title: str,
     picture states the three figures apart: this view measured as a photograph (the lines
     drawn), the run's response (``response``: name and value, if known) and the radial
     profile of the particles themselves, with the view's warnings written out in the note.
+    With a response, the view shown is the one of the rig's 12 whose silhouette reads closest
+    to it (:func:`representative_view_deg`, its flanks fitted by ``flank_fit``), not whichever
+    one the axes give.
     """
     from calib.measure import (
         draw_overlay,
@@ -68,6 +105,14 @@ def simulated_picture(particles: dict, px_per_mm: float | None, title: str,
     from calib.measure.render import FILL_HEIGHT, FILL_WIDTH, horizontal_extent_m
 
     positions, radii = particles["positions"], particles["radii"]
+    original = positions
+    view_deg = 0.0
+    if response is not None:
+        try:
+            view_deg = representative_view_deg(positions, radii, response[1], flank_fit=flank_fit)
+        except (CalibError, ValueError):  # not a pile the silhouette reads: the axes' view
+            view_deg = 0.0
+        positions = _turned(positions, view_deg)
     base = float(np.min(positions[:, 2] - radii))
     try:
         if px_per_mm:
@@ -90,10 +135,11 @@ def simulated_picture(particles: dict, px_per_mm: float | None, title: str,
         result = measure_pile_image(rendering, px_per_mm=px_per_m / 1000.0, source=title, min_points=20)
         # lines thick enough to see at the width a report gives the picture (about a third)
         image, data = draw_overlay(rendering, result, labels=False, line_px=max(3, size[0] // 250)), result.to_dict()
-        subtitle = (f"side view as a photograph: {result.repose_angle_deg:.2f}° "
+        view = f"side view at {view_deg:.0f}° (of 12, the closest to the run's mean)" if response else "side view"
+        subtitle = (f"{view} as a photograph: {result.repose_angle_deg:.2f}° "
                     f"(L {result.left_angle_deg:.2f}°, R {result.right_angle_deg:.2f}°)")
-        direct = profile_angle(positions, radii, base_z=base)
-        figures.append(f"radial profile of the particles: {direct.repose_angle_deg:.2f}°")
+        direct = profile_angle(original, radii, base_z=base)  # as the rig reports it (its axes' halves)
+        figures.append(f"radial profile of the particles (profile_angle_deg): {direct.repose_angle_deg:.2f}°")
         figures += [f"side view: {warning}" for warning in result.warnings]
     except CalibError as exc:  # a pile the image method cannot read is shown, not hidden
         image, data = rendering, None
