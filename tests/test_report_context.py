@@ -179,3 +179,18 @@ def test_calibrated_table_leaves_out_unused_mixture_materials(full, tmp_path):
     (root / "calibrated.json").write_text(json.dumps(doc))
     rows = [row[0] for row in section(build_context(read_study(root)), "calibrated")["params"]["rows"]]
     assert "mixture_mass_fractions" in rows and not [key for key in rows if key.startswith(("m2_", "m3_"))]
+
+
+def test_the_validated_mean_comes_with_its_confidence_interval(full):
+    """Headline and validation table give mean ± t sd/√n: two repeats of a 2° sd span ±18°."""
+    from scipy import stats
+
+    context = build_context(read_study(full))
+    achieved = json.loads((full / "calibrated.json").read_text())["achieved_stats"]
+    n, mean, sd = achieved["n"], achieved["mean"], achieved["sd"]
+    half = stats.t.ppf(0.975, n - 1) * sd / n**0.5
+    rows = {row[0]: row[1] for row in context["headline"]["rows"]}
+    assert rows[f"95 % CI of that mean ({n} repeats)"] == f"{mean - half:.2f} to {mean + half:.2f}"
+    summary = section(context, "validation")["summary"]
+    column = summary["columns"].index("95 % CI of the mean")
+    assert all(" to " in row[column] for row in summary["rows"])

@@ -298,6 +298,16 @@ def _comparison(study: StudyFiles, figures: FigureWriter, run_id: str) -> list[d
     return figures.add("validation_piles.png", caption, pile_comparison, measured, simulated)
 
 
+def _achieved_interval(calibrated: Mapping) -> list[list[str]]:
+    """The headline's row for the 95 % interval of the validated mean (none without its repeats' sd)."""
+    from calib.report.stages import _mean_interval
+
+    stats = calibrated.get("achieved_stats")
+    if not isinstance(stats, Mapping) or _mean_interval(stats) == DASH:
+        return []
+    return [[f"95 % CI of that mean ({cell(stats.get('n'))} repeats)", _mean_interval(stats)]]
+
+
 def _run_response(study: StudyFiles, run_id: str) -> tuple[str, float] | None:
     """The response name and value a validation repeat recorded for ``run_id`` (None if unknown)."""
     repeats = study.stage_file("validation", "repeats.csv")
@@ -395,6 +405,7 @@ def build_context(study: StudyFiles, figures: FigureWriter | None = None) -> dic
         "headline": table(["Quantity", "Value"], [
             [f"target {info.response}", cell(info.target)],
             [f"achieved {info.response} (validation mean)", cell(calibrated.get("achieved"))],
+            *_achieved_interval(calibrated),
             ["relative error", percent(calibrated.get("relative_error_percent"))],
             *[[str(k) + ("" if k in info.fitted or not info.fitted else " (held)"), cell(v)]
               for k, v in sorted((calibrated.get("params") or {}).items(), key=lambda kv: kv[0] not in info.fitted)]]),

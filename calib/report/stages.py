@@ -344,6 +344,17 @@ def optimize_section(study: StudyFiles, figures: FigureWriter, info: StudyInfo) 
     return section
 
 
+def _mean_interval(summary) -> str:
+    """The 95 % confidence interval of a solution's mean over its repeats (– with fewer than 2)."""
+    from scipy import stats
+
+    n, mean, sd = (as_float(summary.get(k)) for k in ("n", "mean", "sd"))
+    if n is None or mean is None or sd is None or n < 2:
+        return DASH
+    half = float(stats.t.ppf(0.975, n - 1)) * sd / n**0.5
+    return f"{number(mean - half)} to {number(mean + half)}"
+
+
 def validation_section(study: StudyFiles, figures: FigureWriter, info: StudyInfo, comparison: list[dict]) -> dict:
     """Section 7: repeats, their mean, CV and relative error, and the piles side by side."""
     section = _section(7, "validation", "Validation", study, "validation")
@@ -351,11 +362,15 @@ def validation_section(study: StudyFiles, figures: FigureWriter, info: StudyInfo
     repeats = study.stage_file("validation", "repeats.csv")
     response = _response_column(repeats, info)
     section.update(
-        summary=table(["Solution", "repeats", "failed", "mean", "sd", "CV", "relative error", ""],
+        summary=table(["Solution", "repeats", "failed", "mean", "sd", "95 % CI of the mean", "CV", "relative error", ""],
                       [[label, cell(s.get("n", s.get("repeats"))), cell(s.get("failed")), number(s.get("mean")),
-                        number(s.get("sd")), percent(s.get("cv_percent")), percent(s.get("relative_error_percent")),
-                        "chosen" if label == chosen else ""] for label, s in pairs],
-                      caption=f"Validation of the candidate solutions (target {cell(info.target)})") if pairs else None,
+                        number(s.get("sd")), _mean_interval(s), percent(s.get("cv_percent")),
+                        percent(s.get("relative_error_percent")), "chosen" if label == chosen else ""]
+                       for label, s in pairs],
+                      caption=f"Validation of the candidate solutions (target {cell(info.target)})",
+                      note="95 % CI of the mean: mean ± t(0.975, n − 1) sd / √n over the repeats; a target inside "
+                           "it is one the repeats cannot tell from the achieved mean, and two solutions whose "
+                           "intervals overlap are not told apart by them.") if pairs else None,
         repeats=run_table(repeats, info, "Validation repeats", keep=("run_id",)) if repeats is not None else None,
         chosen=chosen or DASH,
         plot=figures.add("validation_repeats.png", "Validation repeats against the measured target", draw_validation,
