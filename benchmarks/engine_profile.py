@@ -5,8 +5,10 @@
 
 Each ``--scripts`` folder is a ``yade_scripts/`` tree (default: this checkout's; an older one
 comes from ``git archive REV yade_scripts | tar -x -C DIR``). The trees run the same rig, seed
-and fidelity in turn, ``--rounds`` times, with ``CALIB_YADE_TIMING=1`` (``O.timingEnabled``:
-YADE times each engine, which itself costs a few per cent). The script prints, per tree, each
+and fidelity in turn, ``--rounds`` times, each through a small wrapper that turns on YADE's
+``O.timingEnabled`` (YADE times each engine, which itself costs a few per cent), runs the rig
+script as ``yade -n -x`` would and prints ``yade.timing.stats()`` into the log: the rig
+scripts themselves are not touched. The script prints, per tree, each
 engine's microseconds per step (the median over the rounds) and its share of the engines'
 time, then whether the trees' results are the same bit for bit (metrics and final particles):
 a change meant to be faster only must leave them so. The machines are noisy: compare the trees
@@ -25,7 +27,6 @@ from pathlib import Path
 
 import numpy as np
 
-from calib.sim import simulate
 from calib.sim.materials import load_material
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -37,7 +38,7 @@ def engine_times_us(log_text: str) -> dict[str, float]:
     """Each top-level engine's total time (µs) from the last timing table of a run's log."""
     tables = log_text.split("Name ")
     if len(tables) < 2:
-        raise SystemExit("no YADE timing table in the log: did the rig run with CALIB_YADE_TIMING=1?")
+        raise SystemExit("no YADE timing table in the run's log (did the rig stop with an error?)")
     out = {}
     for line in tables[-1].splitlines():
         match = ROW.match(line)  # indented rows are the integrator's own parts: left out
@@ -56,6 +57,57 @@ def _same_run(a: Path, b: Path) -> bool:
         return all(np.array_equal(pa[k], pb[k]) for k in pa.files)
 
 
+_WRAPPER = """\
+# Written by benchmarks/engine_profile.py: the rig script with YADE's engine timing on.
+import os
+import sys
+
+from yade import O, timing
+
+RIG_SCRIPT = {script!r}
+_exit = os._exit
+
+
+def exit_with_stats(code):  # a rig ends with os._exit (rig_common.main): the table first
+    if code == 0:
+        timing.stats()
+        sys.stdout.flush()
+    _exit(code)
+
+
+os._exit = exit_with_stats
+sys.argv = [RIG_SCRIPT] + sys.argv[1:]
+O.timingEnabled = True
+with open(RIG_SCRIPT) as fh:
+    code = compile(fh.read(), RIG_SCRIPT, "exec")
+exec(code, dict(globals(), __name__="__main__"))
+exit_with_stats(0)
+"""
+
+
+def profiled_run(rig: str, tree: Path, material, fidelity: str, seed: int, folder: Path) -> dict:
+    """Run ``rig`` from the scripts of ``tree`` with engine timing; its result.json as a dict."""
+    import json
+    import subprocess
+
+    from calib.sim.params import resolve_params
+    from calib.sim.runner import yade_executable
+
+    os.environ["CALIB_YADE_SCRIPTS"] = str(tree)  # the tree's declared parameters
+    params = resolve_params(rig, material=material, fidelity=fidelity, seed=seed)
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "params.json").write_text(json.dumps(params, indent=1, sort_keys=True))
+    wrapper = folder / "profile_wrapper.py"
+    wrapper.write_text(_WRAPPER.format(script=str(tree / f"{rig}.py")))
+    with (folder / "log.txt").open("w") as log:
+        code = subprocess.run([yade_executable(), "-n", "-x", str(wrapper), str(folder / "params.json"),
+                               str(folder / "result.json")], cwd=folder, stdout=log, stderr=subprocess.STDOUT,
+                              stdin=subprocess.DEVNULL, env=dict(os.environ, OMP_NUM_THREADS="1")).returncode
+    if code != 0 or not (folder / "result.json").is_file():
+        raise SystemExit(f"{folder}: the profiled run failed (exit {code}); see its log.txt")
+    return json.loads((folder / "result.json").read_text())
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--rig", default="cylinder_lift")
@@ -71,25 +123,22 @@ def main(argv: list[str] | None = None) -> int:
     per_step: dict[int, dict[str, list[float]]] = {i: {} for i in range(len(args.scripts))}
     walls: dict[int, list[float]] = {i: [] for i in range(len(args.scripts))}
     dirs: dict[int, Path] = {}
-    saved = {k: os.environ.get(k) for k in ("CALIB_YADE_SCRIPTS", "CALIB_YADE_TIMING")}
+    saved = os.environ.get("CALIB_YADE_SCRIPTS")
     try:
-        os.environ["CALIB_YADE_TIMING"] = "1"
         for round_ in range(args.rounds):
             for i, tree in enumerate(args.scripts):
-                os.environ["CALIB_YADE_SCRIPTS"] = str(Path(tree).resolve())
                 folder = base / f"tree{i}" / f"round{round_}"
-                out = simulate(args.rig, material=material, fidelity=args.fidelity, seed=args.seed, run_dir=folder)
+                out = profiled_run(args.rig, Path(tree).resolve(), material, args.fidelity, args.seed, folder)
                 dirs.setdefault(i, folder)
                 walls[i].append(out["wall_s"])
                 for name, total in engine_times_us((folder / "log.txt").read_text()).items():
                     per_step[i].setdefault(name, []).append(total / out["steps"])
                 print(f"tree {i} round {round_}: {out['steps']} steps, {out['wall_s']:.1f} s wall", flush=True)
     finally:
-        for key, value in saved.items():
-            if value is None:
-                os.environ.pop(key, None)
-            else:
-                os.environ[key] = value
+        if saved is None:
+            os.environ.pop("CALIB_YADE_SCRIPTS", None)
+        else:
+            os.environ["CALIB_YADE_SCRIPTS"] = saved
     names = list(per_step[0])
     print(f"\n{args.rig} {args.fidelity} seed {args.seed}: microseconds per step (median of {args.rounds}), share")
     print(f"{'engine':16s}" + "".join(f"{'tree ' + str(i):>20s}" for i in per_step))

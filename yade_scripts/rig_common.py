@@ -176,11 +176,6 @@ class RigRun:
 
         raw = self.write_raw(particles)
         raw.update(extra_raw or {})
-        if O.timingEnabled:  # CALIB_YADE_TIMING (see run_until): the engines' share, into the log
-            from yade import timing
-
-            timing.stats()
-            sys.stdout.flush()
         result = {
             "schema_version": SCHEMA_VERSION,
             "rig": self.rig,
@@ -466,8 +461,6 @@ def run_until(tick, period_steps, max_steps=10**12):
     control = [e for e in O.engines if e.label == "control"][0]
     control.iterPeriod = int(period_steps)
     control.dead = False
-    if os.environ.get("CALIB_YADE_TIMING"):  # benchmarks/engine_profile.py: time every engine
-        O.timingEnabled = True
     O.run(int(max_steps), True)
     control.dead = True
 
