@@ -365,3 +365,37 @@ def test_replicated_ascent_steps_on_the_mean_of_their_runs(tmp_path):
         pair = [rows[label], rows[f"{label}-r2"]]
         assert step["repose_angle_deg"] == pytest.approx(sum(pair) / 2)
         assert step["repose_angle_deg_sd"] == pytest.approx(abs(pair[0] - pair[1]) / 2**0.5)
+
+
+def test_validation_confirms_the_chosen_solution_with_more_repeats(finished, tmp_path):
+    """confirm_repeats tops the chosen solution up (seed 000 repeated its choice five times):
+    the choice is that of the first repeats, its figures are those of all of them."""
+    study_plain, out_plain, _ = finished
+    study = load_study(write_study(tmp_path, fake_study_text(extra="confirm_repeats = 5")))
+    calibrated = run_campaign(study, tmp_path / "out", backend="inline")
+    out = tmp_path / "out"
+    summary = json.loads((out / "stages/validation/summary.json").read_text())
+    plain = json.loads((out_plain / "stages/validation/summary.json").read_text())
+    assert summary["chosen"] == plain["chosen"] and summary["confirm_repeats"] == 5
+    by_solution = {s["solution"]: s for s in summary["solutions"]}
+    chosen = by_solution[summary["chosen"]]
+    assert chosen["n"] == 5 and chosen["chosen_by_repeats"] == 3
+    assert all(s["n"] == 3 for k, s in by_solution.items() if k != summary["chosen"])
+    repeats = pd.read_csv(out / "stages/validation/repeats.csv")
+    assert len(repeats) == 11 and repeats["seed"].nunique() == 11
+    mine = repeats[repeats["solution"] == summary["chosen"]]
+    assert list(mine["repeat"]) == [1, 2, 3, 4, 5]
+    assert mine["response"].mean() == pytest.approx(chosen["mean"]) == pytest.approx(calibrated["achieved"])
+    assert calibrated["achieved_stats"]["n"] == 5
+    decision = json.loads((out / "stages/validation/decision.json").read_text())
+    assert "confirmed with 5 repeats in all" in decision["reason"]
+    before = _executions(out)
+    run_campaign(study, out, backend="inline")  # resumed: nothing runs again
+    assert _executions(out) == before
+
+
+def test_confirm_repeats_must_exceed_the_repeats(tmp_path):
+    from calib.errors import StudyError
+
+    with pytest.raises(StudyError, match=r"\[validation\] confirm_repeats: must be 0 \(no confirmation\) or more than repeats \(3\)"):
+        load_study(write_study(tmp_path, fake_study_text(extra="confirm_repeats = 2")))

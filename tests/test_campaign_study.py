@@ -27,6 +27,7 @@ def test_bundled_rice_straw_study_is_seed_000():
     assert ranges == {"restitution_pp": (0.15, 0.75), "static_friction_pp": (0.2, 1.16), "rolling_friction_pp": (0.0, 0.2),
                       "restitution_pw": (0.1, 0.8), "static_friction_pw": (0.2, 0.9), "rolling_friction_pw": (0.0, 0.2)}
     assert study.screening.runs == 12 and study.rsm.design == "bbd" and study.rsm.replicates == 3
+    assert (study.validation.solutions, study.validation.repeats, study.validation.confirm_repeats) == (3, 2, 5)
     assert Path(study.material_file).name == "rice_straw.toml" and Path(study.material_file).is_absolute()
 
 

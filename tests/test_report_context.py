@@ -194,3 +194,20 @@ def test_the_validated_mean_comes_with_its_confidence_interval(full):
     summary = section(context, "validation")["summary"]
     column = summary["columns"].index("95 % CI of the mean")
     assert all(" to " in row[column] for row in summary["rows"])
+
+
+def test_a_confirmed_solution_is_said_to_be(full, tmp_path):
+    """The validation table's note says the chosen solution was picked by its first repeats, then confirmed."""
+    import shutil
+
+    root = tmp_path / "study"
+    shutil.copytree(full, root)
+    path = root / "stages" / "validation" / "summary.json"
+    doc = json.loads(path.read_text())
+    chosen = next(s for s in doc["solutions"] if s["solution"] == doc["chosen"])
+    chosen["chosen_by_repeats"], chosen["n"] = 3, 5
+    path.write_text(json.dumps(doc))
+    note = section(build_context(read_study(root)), "validation")["summary"]["note"]
+    assert note.startswith(f"Solution {doc['chosen']} was chosen by the mean of its first 3 repeats, then confirmed: "
+                           "its figures are those of its 5 repeats in all.")
+    assert "was chosen by" not in section(build_context(read_study(full)), "validation")["summary"]["note"]

@@ -13,7 +13,9 @@ and each run's ``runs/<run_id>/params.json``. Run it with::
     yade-batch --job-threads=1 -j 2 batch/<stage>/table.txt batch/<stage>/batch_run.py
 
 then ``calib run STUDY.toml``: the finished runs are found by their ``result.json`` and not run
-again. Later stages' tables need the earlier stages done (their designs depend on them).
+again. Later stages' tables need the earlier stages done (their designs depend on them); the
+validation's confirmation repeats (``[validation] confirm_repeats``) depend on its choice, so
+``calib run`` runs them.
 """
 
 from __future__ import annotations

@@ -210,14 +210,21 @@ class OptimizeOptions:
 
 @dataclass(frozen=True)
 class ValidationOptions:
-    """How many of the best solutions are simulated, with how many seeds each."""
+    """How many of the best solutions are simulated, with how many seeds each.
+
+    ``confirm_repeats``: the chosen solution is then run until it has this many repeats in all
+    (seed 000 simulated several solutions, then repeated one five times); 0: no confirmation.
+    """
 
     solutions: int = 3
     repeats: int = 5
+    confirm_repeats: int = 0
 
     def __post_init__(self) -> None:
         _need(self.solutions >= 1, "[validation] solutions", "must be 1 or more")
         _need(self.repeats >= 1, "[validation] repeats", "must be 1 or more")
+        _need(self.confirm_repeats == 0 or self.confirm_repeats > self.repeats, "[validation] confirm_repeats",
+              f"must be 0 (no confirmation) or more than repeats ({self.repeats})")
 
 
 @dataclass(frozen=True)

@@ -344,6 +344,16 @@ def optimize_section(study: StudyFiles, figures: FigureWriter, info: StudyInfo) 
     return section
 
 
+def _confirmation_note(pairs: list[tuple[str, dict]], chosen: str | None) -> str:
+    """Says how the chosen solution was confirmed, if it was run more than the others."""
+    first = next((s.get("chosen_by_repeats") for label, s in pairs if label == chosen), None)
+    if not isinstance(first, int):
+        return ""
+    n = next(s.get("n") for label, s in pairs if label == chosen)
+    return (f"Solution {chosen} was chosen by the mean of its first {first} repeats, then confirmed: its figures "
+            f"are those of its {cell(n)} repeats in all. ")
+
+
 def _mean_interval(summary) -> str:
     """The 95 % confidence interval of a solution's mean over its repeats (– with fewer than 2)."""
     from scipy import stats
@@ -368,7 +378,8 @@ def validation_section(study: StudyFiles, figures: FigureWriter, info: StudyInfo
                         percent(s.get("relative_error_percent")), "chosen" if label == chosen else ""]
                        for label, s in pairs],
                       caption=f"Validation of the candidate solutions (target {cell(info.target)})",
-                      note="95 % CI of the mean: mean ± t(0.975, n − 1) sd / √n over the repeats; a target inside "
+                      note=_confirmation_note(pairs, chosen) +
+                      "95 % CI of the mean: mean ± t(0.975, n − 1) sd / √n over the repeats; a target inside "
                            "it is one the repeats cannot tell from the achieved mean, and two solutions whose "
                            "intervals overlap are not told apart by them.") if pairs else None,
         repeats=run_table(repeats, info, "Validation repeats", keep=("run_id",)) if repeats is not None else None,

@@ -3,9 +3,12 @@
 The first ``[validation] solutions`` solutions are each run ``repeats`` times (seeds of their
 own, never those of a design run; factors not in the response surface at their hold values). The solution whose mean
 simulated response has the smallest relative error to the target is chosen, as seed 000 chose
-solution 4 of Table 9 by simulation. A solution whose every repeat failed is reported and left
-out; the stage fails only if none is left. Writes ``repeats.csv`` (solution, repeat, seed,
-run_id, status, response), ``summary.json`` and ``decision.json``.
+solution 4 of Table 9 by simulation. With ``confirm_repeats`` the chosen solution is then run
+until it has that many repeats (seed 000 repeated its choice five times); its figures are
+those of all its repeats, the choice stays that of the first ``repeats``. A solution whose every
+repeat failed is reported and left out; the stage fails only if none is left. Writes
+``repeats.csv`` (solution, repeat, seed, run_id, status, response), ``summary.json`` and
+``decision.json``.
 """
 
 from __future__ import annotations
@@ -47,6 +50,31 @@ def plan(ctx: RunContext) -> list[RunPoint]:
     return points
 
 
+def confirm_plan(ctx: RunContext, solution: dict[str, Any]) -> list[RunPoint]:
+    """The chosen solution's further repeats, up to ``confirm_repeats`` in all."""
+    values = values_with(ctx.study, solution["settings"])
+    return [RunPoint(f"sol{solution['rank']}-rep{r + 1}", values, FIRST_REPEAT + r)
+            for r in range(ctx.study.validation.repeats, ctx.study.validation.confirm_repeats)]
+
+
+def _summary(sol: dict[str, Any], outcomes: list, target: float, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """One solution's repeats (appended to ``rows``) and their mean, sd, CV and relative error."""
+    for r, o in enumerate(outcomes, start=1):
+        rows.append({"solution": sol["rank"], "repeat": r, "seed": o.seed, "run_id": o.run_id,
+                     "status": o.status, "response": o.response})
+    values = [o.response for o in outcomes if o.status == "done"]
+    entry: dict[str, Any] = {"solution": sol["rank"], "settings": sol["settings"], "predicted": sol["predicted"],
+                             "n": len(values), "failed": len(outcomes) - len(values),
+                             "run_ids": [o.run_id for o in outcomes if o.status == "done"],
+                             "seeds": [o.seed for o in outcomes if o.status == "done"]}
+    if values:
+        mean = statistics.fmean(values)
+        sd = statistics.stdev(values) if len(values) > 1 else None
+        entry.update(mean=mean, sd=sd, cv_percent=None if sd is None else 100.0 * sd / abs(mean),
+                     relative_error_percent=relative_error_percent(mean, target))
+    return entry
+
+
 def run(ctx: RunContext) -> dict[str, Any]:
     study, layout = ctx.study, ctx.layout
     hashes = input_hashes(layout, study, STAGE, inputs(ctx))
@@ -54,36 +82,33 @@ def run(ctx: RunContext) -> dict[str, Any]:
     repeats = study.validation.repeats
     outcomes = run_points(ctx, STAGE, plan(ctx), require_all=False)
     target = study.target.value
-    rows, summaries = [], []
-    for k, sol in enumerate(solutions):
-        mine = outcomes[k * repeats: (k + 1) * repeats]
-        for r, o in enumerate(mine, start=1):
-            rows.append({"solution": sol["rank"], "repeat": r, "seed": o.seed, "run_id": o.run_id,
-                         "status": o.status, "response": o.response})
-        values = [o.response for o in mine if o.status == "done"]
-        entry: dict[str, Any] = {"solution": sol["rank"], "settings": sol["settings"], "predicted": sol["predicted"],
-                                 "n": len(values), "failed": repeats - len(values),
-                                 "run_ids": [o.run_id for o in mine if o.status == "done"],
-                                 "seeds": [o.seed for o in mine if o.status == "done"]}
-        if values:
-            mean = statistics.fmean(values)
-            sd = statistics.stdev(values) if len(values) > 1 else None
-            entry.update(mean=mean, sd=sd, cv_percent=None if sd is None else 100.0 * sd / abs(mean),
-                         relative_error_percent=relative_error_percent(mean, target))
-        summaries.append(entry)
-    repeats_csv = write_frame(layout.stage_file(STAGE, "repeats.csv"), pd.DataFrame(rows))
+    rows: list[dict[str, Any]] = []
+    summaries = [_summary(sol, outcomes[k * repeats: (k + 1) * repeats], target, rows)
+                 for k, sol in enumerate(solutions)]
     usable = [s for s in summaries if s["n"]]
     if not usable:
         raise CampaignError("validation: every repeat of every solution failed; see runs.sqlite and the run logs")
     chosen = min(usable, key=lambda s: (s["relative_error_percent"], s["solution"]))
-    summary = {"schema_version": SUMMARY_SCHEMA_VERSION, "response": study.target.response, "target": target,
-               "target_sd": study.target.sd, "repeats": repeats, "solutions": summaries, "chosen": chosen["solution"]}
-    summary_json = write_json(layout.stage_file(STAGE, "summary.json"), summary)
     errors = ", ".join(f"solution {s['solution']}: {s['relative_error_percent']:.2f}%" for s in usable)
     dropped = [str(s["solution"]) for s in summaries if not s["n"]]
     reason = f"smallest relative error of the mean of {repeats} repeats ({errors})"
     if dropped:
         reason += f"; solution(s) {', '.join(dropped)} left out: every repeat failed"
+    confirm = study.validation.confirm_repeats
+    if confirm > repeats:  # the chosen solution topped up to confirm repeats (seed 000: five)
+        k = next(i for i, s in enumerate(summaries) if s is chosen)
+        extra = run_points(ctx, STAGE, confirm_plan(ctx, solutions[k]), require_all=False)
+        rows[:] = [r for r in rows if r["solution"] != chosen["solution"]]
+        chosen = summaries[k] = _summary(solutions[k], outcomes[k * repeats: (k + 1) * repeats] + extra, target, rows)
+        chosen["chosen_by_repeats"] = repeats
+        reason += (f"; confirmed with {chosen['n']} repeats in all: mean {chosen['mean']:.4g}, "
+                   f"relative error {chosen['relative_error_percent']:.2f}%")
+        rows.sort(key=lambda r: (r["solution"], r["repeat"]))
+    repeats_csv = write_frame(layout.stage_file(STAGE, "repeats.csv"), pd.DataFrame(rows))
+    summary = {"schema_version": SUMMARY_SCHEMA_VERSION, "response": study.target.response, "target": target,
+               "target_sd": study.target.sd, "repeats": repeats, "confirm_repeats": confirm,
+               "solutions": summaries, "chosen": chosen["solution"]}
+    summary_json = write_json(layout.stage_file(STAGE, "summary.json"), summary)
     return write_decision(
         layout, STAGE,
         decision=f"choose solution {chosen['solution']}",
