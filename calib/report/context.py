@@ -44,6 +44,7 @@ from calib.report.sequential import is_sequential, sequential_section
 from calib.report.stages import (
     StudyInfo,
     ascent_section,
+    mean_interval,
     optimize_section,
     rsm_section,
     screening_section,
@@ -195,10 +196,11 @@ def material_section(study: StudyFiles, figures: FigureWriter, info: StudyInfo, 
     particles = _first_particles(study, []) if figures.directory is not None else None
     clumped = particles is not None and bool((particles.get("clump_ids", [-1]) >= 0).any())
     factor_names = {f["name"] for f in info.factors}
+    fidelity = _fidelity(doc, resolved)[1]
     rig_params = {k: v for k, v in resolved.items()
                   if not _is_particle_key(k) and k not in _CONTACT_KEYS and k not in _NUMERIC_KEYS
                   and k not in factor_names and in_mixture(k, resolved)
-                  and k not in _fidelity(doc, resolved)[1]}  # the fidelity table gives those
+                  and k not in fidelity}  # the fidelity table gives those
     stages = doc.get("stages") if isinstance(doc.get("stages"), Mapping) else {s: doc[s] for s in STAGES if s in doc}
     target = doc.get("target") if isinstance(doc.get("target"), Mapping) else {"value": doc.get("target")}
     return {
@@ -219,7 +221,7 @@ def material_section(study: StudyFiles, figures: FigureWriter, info: StudyInfo, 
                                         "Particle model parameters of the runs"),
         "rig": {"name": cell(rig.get("name")), "description": info.description},
         "rig_table": _param_table(rig_params, "Rig geometry and operating conditions"),
-        "fidelity": _param_table(_fidelity(doc, resolved)[1], "Fidelity and numerics"),
+        "fidelity": _param_table(fidelity, "Fidelity and numerics"),
         "target": table(["Response", "Value", "sd", "Photographs", "px per mm", "Source"],
                         [[cell(target.get("response", info.response)), cell(target.get("value")),
                           cell(target.get("sd")), cell(len(target.get("photos") or []) or None),
@@ -300,12 +302,11 @@ def _comparison(study: StudyFiles, figures: FigureWriter, run_id: str) -> list[d
 
 def _achieved_interval(calibrated: Mapping) -> list[list[str]]:
     """The headline's row for the 95 % interval of the validated mean (none without its repeats' sd)."""
-    from calib.report.stages import _mean_interval
-
     stats = calibrated.get("achieved_stats")
-    if not isinstance(stats, Mapping) or _mean_interval(stats) == DASH:
+    interval = mean_interval(stats) if isinstance(stats, Mapping) else DASH
+    if interval == DASH:
         return []
-    return [[f"95 % CI of that mean ({cell(stats.get('n'))} repeats)", _mean_interval(stats)]]
+    return [[f"95 % CI of that mean ({cell(stats.get('n'))} repeats)", interval]]
 
 
 def _run_response(study: StudyFiles, run_id: str) -> tuple[str, float] | None:

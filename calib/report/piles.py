@@ -106,13 +106,8 @@ def simulated_picture(particles: dict, px_per_mm: float | None, title: str,
 
     positions, radii = particles["positions"], particles["radii"]
     original = positions
-    view_deg = 0.0
-    if response is not None:
-        try:
-            view_deg = representative_view_deg(positions, radii, response[1], flank_fit=flank_fit)
-        except (CalibError, ValueError):  # not a pile the silhouette reads: the axes' view
-            view_deg = 0.0
-        positions = _turned(positions, view_deg)
+    view_deg = 0.0 if response is None else representative_view_deg(positions, radii, response[1], flank_fit=flank_fit)
+    positions = _turned(positions, view_deg)
     base = float(np.min(positions[:, 2] - radii))
     try:
         if px_per_mm:

@@ -346,15 +346,15 @@ def optimize_section(study: StudyFiles, figures: FigureWriter, info: StudyInfo) 
 
 def _confirmation_note(pairs: list[tuple[str, dict]], chosen: str | None) -> str:
     """Says how the chosen solution was confirmed, if it was run more than the others."""
-    first = next((s.get("chosen_by_repeats") for label, s in pairs if label == chosen), None)
+    entry = dict(pairs).get(chosen) or {}
+    first = entry.get("chosen_by_repeats")
     if not isinstance(first, int):
         return ""
-    n = next(s.get("n") for label, s in pairs if label == chosen)
     return (f"Solution {chosen} was chosen by the mean of its first {first} repeats, then confirmed: its figures "
-            f"are those of its {cell(n)} repeats in all. ")
+            f"are those of its {cell(entry.get('n'))} repeats in all. ")
 
 
-def _mean_interval(summary) -> str:
+def mean_interval(summary) -> str:
     """The 95 % confidence interval of a solution's mean over its repeats (– with fewer than 2)."""
     from scipy import stats
 
@@ -374,7 +374,7 @@ def validation_section(study: StudyFiles, figures: FigureWriter, info: StudyInfo
     section.update(
         summary=table(["Solution", "repeats", "failed", "mean", "sd", "95 % CI of the mean", "CV", "relative error", ""],
                       [[label, cell(s.get("n", s.get("repeats"))), cell(s.get("failed")), number(s.get("mean")),
-                        number(s.get("sd")), _mean_interval(s), percent(s.get("cv_percent")),
+                        number(s.get("sd")), mean_interval(s), percent(s.get("cv_percent")),
                         percent(s.get("relative_error_percent")), "chosen" if label == chosen else ""]
                        for label, s in pairs],
                       caption=f"Validation of the candidate solutions (target {cell(info.target)})",

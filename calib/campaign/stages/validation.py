@@ -57,11 +57,10 @@ def confirm_plan(ctx: RunContext, solution: dict[str, Any]) -> list[RunPoint]:
             for r in range(ctx.study.validation.repeats, ctx.study.validation.confirm_repeats)]
 
 
-def _summary(sol: dict[str, Any], outcomes: list, target: float, rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """One solution's repeats (appended to ``rows``) and their mean, sd, CV and relative error."""
-    for r, o in enumerate(outcomes, start=1):
-        rows.append({"solution": sol["rank"], "repeat": r, "seed": o.seed, "run_id": o.run_id,
-                     "status": o.status, "response": o.response})
+def _summary(sol: dict[str, Any], outcomes: list, target: float) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """One solution's mean, sd, CV and relative error over its repeats, and its rows of repeats.csv."""
+    rows = [{"solution": sol["rank"], "repeat": r, "seed": o.seed, "run_id": o.run_id, "status": o.status,
+             "response": o.response} for r, o in enumerate(outcomes, start=1)]
     values = [o.response for o in outcomes if o.status == "done"]
     entry: dict[str, Any] = {"solution": sol["rank"], "settings": sol["settings"], "predicted": sol["predicted"],
                              "n": len(values), "failed": len(outcomes) - len(values),
@@ -72,7 +71,7 @@ def _summary(sol: dict[str, Any], outcomes: list, target: float, rows: list[dict
         sd = statistics.stdev(values) if len(values) > 1 else None
         entry.update(mean=mean, sd=sd, cv_percent=None if sd is None else 100.0 * sd / abs(mean),
                      relative_error_percent=relative_error_percent(mean, target))
-    return entry
+    return entry, rows
 
 
 def run(ctx: RunContext) -> dict[str, Any]:
@@ -82,9 +81,8 @@ def run(ctx: RunContext) -> dict[str, Any]:
     repeats = study.validation.repeats
     outcomes = run_points(ctx, STAGE, plan(ctx), require_all=False)
     target = study.target.value
-    rows: list[dict[str, Any]] = []
-    summaries = [_summary(sol, outcomes[k * repeats: (k + 1) * repeats], target, rows)
-                 for k, sol in enumerate(solutions)]
+    per_solution = [_summary(sol, outcomes[k * repeats: (k + 1) * repeats], target) for k, sol in enumerate(solutions)]
+    summaries = [entry for entry, _ in per_solution]
     usable = [s for s in summaries if s["n"]]
     if not usable:
         raise CampaignError("validation: every repeat of every solution failed; see runs.sqlite and the run logs")
@@ -98,12 +96,12 @@ def run(ctx: RunContext) -> dict[str, Any]:
     if confirm > repeats:  # the chosen solution topped up to confirm repeats (seed 000: five)
         k = next(i for i, s in enumerate(summaries) if s is chosen)
         extra = run_points(ctx, STAGE, confirm_plan(ctx, solutions[k]), require_all=False)
-        rows[:] = [r for r in rows if r["solution"] != chosen["solution"]]
-        chosen = summaries[k] = _summary(solutions[k], outcomes[k * repeats: (k + 1) * repeats] + extra, target, rows)
+        per_solution[k] = _summary(solutions[k], outcomes[k * repeats: (k + 1) * repeats] + extra, target)
+        chosen = summaries[k] = per_solution[k][0]
         chosen["chosen_by_repeats"] = repeats
         reason += (f"; confirmed with {chosen['n']} repeats in all: mean {chosen['mean']:.4g}, "
                    f"relative error {chosen['relative_error_percent']:.2f}%")
-        rows.sort(key=lambda r: (r["solution"], r["repeat"]))
+    rows = [row for _, solution_rows in per_solution for row in solution_rows]
     repeats_csv = write_frame(layout.stage_file(STAGE, "repeats.csv"), pd.DataFrame(rows))
     summary = {"schema_version": SUMMARY_SCHEMA_VERSION, "response": study.target.response, "target": target,
                "target_sd": study.target.sd, "repeats": repeats, "confirm_repeats": confirm,
