@@ -399,3 +399,38 @@ def test_confirm_repeats_must_exceed_the_repeats(tmp_path):
 
     with pytest.raises(StudyError, match=r"\[validation\] confirm_repeats: must be 0 \(no confirmation\) or more than repeats \(3\)"):
         load_study(write_study(tmp_path, fake_study_text(extra="confirm_repeats = 2")))
+
+
+def test_validation_repeats_the_chosen_solution_until_its_interval_is_as_narrow_as_asked(tmp_path):
+    """ci_half_width_deg repeats the chosen solution, two at a time, until the 95 % interval of its
+    mean is that narrow or max_repeats is reached; the summary says which, with the width the
+    repeats in repeats.csv give."""
+    from scipy import stats
+
+    for asked, cap in ((1e-6, 8), (1e3, 20)):
+        (tmp_path / str(cap)).mkdir()
+        study = load_study(write_study(tmp_path / str(cap), fake_study_text(extra=f"ci_half_width_deg = {asked}\nmax_repeats = {cap}")))
+        out = tmp_path / str(cap) / "out"
+        run_campaign(study, out, backend="inline")
+        summary = json.loads((out / "stages/validation/summary.json").read_text())
+        chosen = {s["solution"]: s for s in summary["solutions"]}[summary["chosen"]]
+        repeats = pd.read_csv(out / "stages/validation/repeats.csv")
+        mine = repeats[repeats["solution"] == summary["chosen"]]["response"]
+        width = stats.t.ppf(0.975, len(mine) - 1) * mine.std(ddof=1) / len(mine) ** 0.5
+        assert chosen["ci_half_width"] == pytest.approx(width)
+        assert summary["ci_half_width_deg"] == asked and summary["max_repeats"] == cap
+        if asked < 1:  # the fake rig's noise cannot reach 1e-6: it stops at the cap
+            assert len(mine) == cap and chosen["ci_half_width_reached"] is False
+        else:  # three repeats already reach +-1000: nothing more runs
+            assert len(mine) == 3 and chosen["ci_half_width_reached"] is True
+        decision = json.loads((out / "stages/validation/decision.json").read_text())
+        assert "repeated for precision" in decision["reason"]
+
+
+def test_ci_half_width_must_not_be_negative_and_the_cap_must_allow_the_repeats(tmp_path):
+    from calib.errors import StudyError
+
+    with pytest.raises(StudyError, match=r"\[validation\] ci_half_width_deg: must be 0"):
+        load_study(write_study(tmp_path, fake_study_text(extra="ci_half_width_deg = -1.0")))
+    with pytest.raises(StudyError, match=r"\[validation\] max_repeats: must be at least repeats \(3\)"):
+        load_study(write_study(tmp_path, fake_study_text(extra="max_repeats = 2")))

@@ -174,6 +174,30 @@ def test_a_settle_window_waits_for_lasting_rest(tmp_path):
     assert len(last) >= 10 and max(last) < threshold
 
 
+def test_a_poured_fill_falls_in_batches_into_the_tube_and_forms_a_pile(tmp_path):
+    """fill_method pour: every batch is released from above the rim, after the one before has
+    fallen clear; the whole mass reaches the tube (none is left waiting above the rig) and the
+    rods lie flatter than a column fill's random 3-D orientations leave them."""
+    pour = lift(tmp_path, "pour", seed=3, fill_method="pour", pour_batch_count=10, pour_height_m=0.06)
+    column = lift(tmp_path, "column", seed=3)
+    metrics = json.loads((tmp_path / "pour" / "result.json").read_text())["metrics"]
+    assert metrics["total_mass_kg"] == pytest.approx(
+        json.loads((tmp_path / "column" / "result.json").read_text())["metrics"]["total_mass_kg"], rel=0.05)
+    assert metrics["fill_time_s"] > 4 * math.sqrt(2 * 0.06 / 9.81) * 0.5  # four batches, each falling first
+    assert pour["particles"] == 40 and pour["particles_lost"] == 0
+    assert metrics["fill_top_m"] < 0.06 and pour["pile_height_m"] < metrics["fill_top_m"]
+    assert 5.0 < pour["repose_angle_deg"] < 60.0
+    assert pour["fill_rod_tilt_median_deg"] < column["fill_rod_tilt_median_deg"]
+
+
+def test_a_flat_column_fill_lays_the_rods_nearly_flat(tmp_path):
+    """fill_orientation flat: the rods start nearly horizontal (tilt sd 5 deg) and the settled
+    fill's median tilt stays below the random fill's (uniform 3-D axes: 30 deg before settling)."""
+    flat = lift(tmp_path, "flat", seed=3, fill_orientation="flat", fill_tilt_sd_deg=5.0)
+    random = lift(tmp_path, "random", seed=3)
+    assert flat["fill_rod_tilt_median_deg"] < 0.5 * random["fill_rod_tilt_median_deg"]
+
+
 def test_same_params_and_seed_give_identical_results(tmp_path):
     """Determinism: two runs with the same params and seed give identical metrics."""
     params = resolve_params("cylinder_lift", overrides=dict(TINY_LIFT, particle_count=25))

@@ -120,12 +120,24 @@ def particle_list(p, total_count, rng):
     return temps, items
 
 
-def fill_cylinder(temps, items, radius_m, z0_m, rng, start_height_m=None, max_tries=300):
+def lying_rotation(rng, tilt_sd_deg):
+    """A rotation that lays a template's x axis nearly flat: random yaw, tilt ~ N(0, sd), random roll."""
+    roll, yaw = rng.uniform(0.0, 2.0 * math.pi, size=2)
+    tilt = math.radians(float(rng.normal(0.0, tilt_sd_deg)))
+    cr, sr, ct, st, cy, sy = math.cos(roll), math.sin(roll), math.cos(tilt), math.sin(tilt), math.cos(yaw), math.sin(yaw)
+    about_x = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    about_y = np.array([[ct, 0.0, st], [0.0, 1.0, 0.0], [-st, 0.0, ct]])
+    about_z = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    return about_z @ about_y @ about_x
+
+
+def fill_cylinder(temps, items, radius_m, z0_m, rng, start_height_m=None, max_tries=300, tilt_sd_deg=None):
     """Place particles without overlap in a vertical cylinder of radius ``radius_m``.
 
     The column's height starts from an estimate and grows by 10 % whenever a particle
-    finds no free place in ``max_tries`` attempts. Returns a list of (positions, radii)
-    and the column height used.
+    finds no free place in ``max_tries`` attempts. Orientations are uniformly random in 3-D,
+    or with ``tilt_sd_deg`` nearly flat (:func:`lying_rotation`). Returns a list of
+    (positions, radii) and the column height used.
     """
     placed_pos = np.zeros((0, 3))
     placed_rad = np.zeros(0)
@@ -137,7 +149,7 @@ def fill_cylinder(temps, items, radius_m, z0_m, rng, start_height_m=None, max_tr
         for attempt in range(10**6):
             if attempt and attempt % max_tries == 0:
                 height *= 1.1
-            rot = random_rotation(rng)
+            rot = random_rotation(rng) if tilt_sd_deg is None else lying_rotation(rng, tilt_sd_deg)
             members = (rel * scale) @ rot.T
             reach = np.hypot(members[:, 0], members[:, 1]) + rad
             # centre position: uniform in the disc that keeps the members inside the tube

@@ -214,17 +214,26 @@ class ValidationOptions:
 
     ``confirm_repeats``: the chosen solution is then run until it has this many repeats in all
     (seed 000 simulated several solutions, then repeated one five times); 0: no confirmation.
+    ``ci_half_width_deg``: the chosen solution is then repeated until the 95 % confidence
+    interval of its mean is at most this wide on each side (in the response's unit), or it has
+    ``max_repeats`` repeats in all; 0: no precision asked.
     """
 
     solutions: int = 3
     repeats: int = 5
     confirm_repeats: int = 0
+    ci_half_width_deg: float = 0.0
+    max_repeats: int = 20
 
     def __post_init__(self) -> None:
         _need(self.solutions >= 1, "[validation] solutions", "must be 1 or more")
         _need(self.repeats >= 1, "[validation] repeats", "must be 1 or more")
         _need(self.confirm_repeats == 0 or self.confirm_repeats > self.repeats, "[validation] confirm_repeats",
               f"must be 0 (no confirmation) or more than repeats ({self.repeats})")
+        _need(math.isfinite(self.ci_half_width_deg) and self.ci_half_width_deg >= 0,
+              "[validation] ci_half_width_deg", "must be 0 (no precision asked) or a positive number")
+        _need(self.max_repeats >= max(self.repeats, self.confirm_repeats, 2), "[validation] max_repeats",
+              f"must be at least repeats ({self.repeats}), confirm_repeats ({self.confirm_repeats}) and 2")
 
 
 @dataclass(frozen=True)

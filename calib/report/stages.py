@@ -350,8 +350,16 @@ def _confirmation_note(pairs: list[tuple[str, dict]], chosen: str | None) -> str
     first = entry.get("chosen_by_repeats")
     if not isinstance(first, int):
         return ""
-    return (f"Solution {chosen} was chosen by the mean of its first {first} repeats, then confirmed: its figures "
+    note = (f"Solution {chosen} was chosen by the mean of its first {first} repeats, then confirmed: its figures "
             f"are those of its {cell(entry.get('n'))} repeats in all. ")
+    asked = as_float(entry.get("ci_half_width_asked"))
+    if asked:
+        reached = as_float(entry.get("ci_half_width"))
+        got = DASH if reached is None else f"±{number(reached)}"
+        note += (f"The study asked for a 95 % interval of the mean of ±{number(asked)}: "
+                 + (f"reached, {got} after {cell(entry.get('n'))} repeats. " if entry.get("ci_half_width_reached") else
+                    f"not reached, {got} after {cell(entry.get('n'))} repeats (the study's max_repeats). "))
+    return note
 
 
 def mean_interval(summary) -> str:

@@ -51,6 +51,8 @@ def cylinder_lift_figures(run: RunResult) -> dict[str, Any]:
         "repose_angle_flank_sd_deg": sil.flank_sd_deg,
         "flank_angles_deg": list(sil.flank_angles_deg),
         "pile_height_m": run.metrics.get("pile_height_m"),
+        "fill_top_m": run.metrics.get("fill_top_m"),
+        "fill_rod_tilt_median_deg": run.metrics.get("fill_rod_tilt_median_deg"),
         "particles_lost": run.metrics.get("particles_lost", 0),
         "warnings": list(sil.warnings),
     }

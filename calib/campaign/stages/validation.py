@@ -5,7 +5,11 @@ own, never those of a design run; factors not in the response surface at their h
 simulated response has the smallest relative error to the target is chosen, as seed 000 chose
 solution 4 of Table 9 by simulation. With ``confirm_repeats`` the chosen solution is then run
 until it has that many repeats (seed 000 repeated its choice five times); its figures are
-those of all its repeats, the choice stays that of the first ``repeats``. A solution whose every
+those of all its repeats, the choice stays that of the first ``repeats``. With
+``ci_half_width_deg`` the chosen solution is repeated further, a batch of
+:data:`PRECISION_BATCH` at a time, until the 95 % confidence interval of its mean
+(``t(0.975, n - 1) sd / sqrt(n)``) is at most that wide on each side or it has ``max_repeats``
+repeats; the summary records the width asked, the width reached and whether it got there. A solution whose every
 repeat failed is reported and left out; the stage fails only if none is left. Writes
 ``repeats.csv`` (solution, repeat, seed, run_id, status, response), ``summary.json`` and
 ``decision.json``.
@@ -13,11 +17,13 @@ repeat failed is reported and left out; the stage fails only if none is left. Wr
 
 from __future__ import annotations
 
+import math
 import statistics
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
+from scipy import stats
 
 from calib.campaign.executor import RunContext, RunPoint, run_points
 from calib.campaign.records import input_hashes, read_json, write_decision, write_frame, write_json
@@ -31,6 +37,8 @@ SUMMARY_SCHEMA_VERSION = 1
 #: Replicate number of a solution's first repeat: its seeds differ from every design run's, so a
 #: solution on a design point is still checked with new simulations.
 FIRST_REPEAT = 100
+#: repeats added at a time while the chosen solution's interval is wider than asked (two cores)
+PRECISION_BATCH = 2
 
 
 def inputs(ctx: RunContext) -> list[Path]:
@@ -50,11 +58,25 @@ def plan(ctx: RunContext) -> list[RunPoint]:
     return points
 
 
-def confirm_plan(ctx: RunContext, solution: dict[str, Any]) -> list[RunPoint]:
-    """The chosen solution's further repeats, up to ``confirm_repeats`` in all."""
+def confirm_plan(ctx: RunContext, solution: dict[str, Any], first: int | None = None,
+                 last: int | None = None) -> list[RunPoint]:
+    """The chosen solution's repeats ``first + 1`` to ``last`` (default: up to ``confirm_repeats``)."""
     values = values_with(ctx.study, solution["settings"])
-    return [RunPoint(f"sol{solution['rank']}-rep{r + 1}", values, FIRST_REPEAT + r)
-            for r in range(ctx.study.validation.repeats, ctx.study.validation.confirm_repeats)]
+    first = ctx.study.validation.repeats if first is None else first
+    last = ctx.study.validation.confirm_repeats if last is None else last
+    return [RunPoint(f"sol{solution['rank']}-rep{r + 1}", values, FIRST_REPEAT + r) for r in range(first, last)]
+
+
+def ci_half_width(values: list[float]) -> float | None:
+    """Half-width of the 95 % confidence interval of the mean of ``values`` (None below 2).
+
+    >>> round(ci_half_width([30.0, 31.0, 32.0]), 4)
+    2.4841
+    """
+    n = len(values)
+    if n < 2:
+        return None
+    return float(stats.t.ppf(0.975, n - 1)) * statistics.stdev(values) / math.sqrt(n)
 
 
 def _summary(sol: dict[str, Any], outcomes: list, target: float) -> tuple[dict[str, Any], list[dict[str, Any]]]:
@@ -101,10 +123,32 @@ def run(ctx: RunContext) -> dict[str, Any]:
         chosen["chosen_by_repeats"] = repeats
         reason += (f"; confirmed with {chosen['n']} repeats in all: mean {chosen['mean']:.4g}, "
                    f"relative error {chosen['relative_error_percent']:.2f}%")
+    precision = study.validation.ci_half_width_deg
+    if precision > 0:
+        k = next(i for i, s in enumerate(summaries) if s is chosen)
+        mine = outcomes[k * repeats: (k + 1) * repeats] + (extra if confirm > repeats else [])
+        cap = study.validation.max_repeats
+        while True:
+            width = ci_half_width([o.response for o in mine if o.status == "done"])
+            if (width is not None and width <= precision) or len(mine) >= cap:
+                break
+            mine += run_points(ctx, STAGE, confirm_plan(ctx, solutions[k], len(mine), min(len(mine) + PRECISION_BATCH, cap)),
+                               require_all=False)
+        per_solution[k] = _summary(solutions[k], mine, target)
+        first_choice = chosen.get("chosen_by_repeats", repeats)
+        chosen = summaries[k] = per_solution[k][0]
+        chosen["chosen_by_repeats"] = first_choice
+        reached = width is not None and width <= precision
+        chosen.update(ci_half_width_asked=precision, ci_half_width=width, ci_half_width_reached=reached)
+        shown = "undefined" if width is None else f"{width:.3g}"
+        reason += (f"; repeated for precision: 95 % interval of the mean ±{shown} with {chosen['n']} repeats "
+                   + (f"(asked ±{precision:g}: reached)" if reached else
+                      f"(asked ±{precision:g}: not reached within max_repeats = {cap})"))
     rows = [row for _, solution_rows in per_solution for row in solution_rows]
     repeats_csv = write_frame(layout.stage_file(STAGE, "repeats.csv"), pd.DataFrame(rows))
     summary = {"schema_version": SUMMARY_SCHEMA_VERSION, "response": study.target.response, "target": target,
                "target_sd": study.target.sd, "repeats": repeats, "confirm_repeats": confirm,
+               "ci_half_width_deg": precision, "max_repeats": study.validation.max_repeats,
                "solutions": summaries, "chosen": chosen["solution"]}
     summary_json = write_json(layout.stage_file(STAGE, "summary.json"), summary)
     return write_decision(
