@@ -10,15 +10,18 @@ DATA.csv has a column per factor in actual units and the response column; FACTOR
 ``name,low,high`` (optionally ``unit,label``), low and high being the coded -1 and +1. With
 ``--model linear`` on a two-level design the screening table (effects, % contribution, rank)
 is printed too. OUT.json is FIT.json (:mod:`calib.rsm.results`), plus the paths and SHA-256
-of the two input files under ``inputs``.
+of the two input files under ``inputs``, written atomically; a ``--json`` or ``--plots`` path
+that is an input, a folder (``--json``) or a campaign's file is refused before the fit.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
 from pathlib import Path
+
+from calib.errors import InputError
+from calib.output_paths import check_output, write_atomic
 
 __all__ = ["register", "run"]
 
@@ -90,11 +93,15 @@ def _is_two_level(fit) -> bool:
     return bool(np.all(np.abs(np.abs(coded[~centre]) - 1) < 1e-6))
 
 
-def _write_json(path: Path, data: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(path.name + ".tmp")
-    temporary.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
-    os.replace(temporary, path)
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Refuse a ``--json`` or ``--plots`` path that is an input or a campaign's file."""
+    inputs = (args.data, args.factors)
+    if args.json is not None:
+        check_output(args.json, inputs=inputs, option="--json")
+    if args.plots is not None:
+        check_output(args.plots, inputs=inputs, option="--plots", folder=True)
+        if args.plots.exists() and not args.plots.is_dir():
+            raise InputError(f"--plots {args.plots}: is a file; give a folder for the plots")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -102,6 +109,7 @@ def run(args: argparse.Namespace) -> int:
     from calib.doe import read_factors
     from calib.rsm import analyze_screening, fit_response_surface, read_design_data
 
+    _check_outputs(args)
     factors = read_factors(args.factors)
     frame = read_design_data(args.data)
     dummies = [d.strip() for d in args.dummies.split(",") if d.strip()]
@@ -122,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json is not None:
         data = result.to_dict()
         data["inputs"] = {"data": _digest(args.data), "factors": _digest(args.factors)}
-        _write_json(args.json, data)
+        write_atomic(args.json, json.dumps(data, indent=2, allow_nan=False) + "\n")
         print(f"\nwrote {args.json}")
     if args.plots is not None:
         paths = [fit.plot_diagnostics(args.plots / "diagnostics.png")]

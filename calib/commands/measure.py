@@ -11,7 +11,9 @@ each is written to ``OUT_<input name>.png``; if OUT is a folder (or ends with ``
 ``OUT/<input name>_overlay.png``.
 
 Nothing is written and nothing printed unless every input is measured (``--keep-going``
-measures the rest and exits 2 at the end). Measurement input errors exit with status 2.
+measures the rest and exits 2 at the end). Measurement input errors exit with status 2, and
+so does an overlay path that is an input, lies in an input folder or belongs to a campaign's
+study directory (:mod:`calib.output_paths`): such a path is refused before anything is read.
 """
 
 from __future__ import annotations
@@ -19,8 +21,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import tempfile
 from pathlib import Path
+
+from calib.output_paths import check_output, write_all_atomic
 
 __all__ = ["register", "run"]
 
@@ -200,20 +203,6 @@ def _measure(name: str, args: argparse.Namespace, circle):
     return result, image, result
 
 
-def _stage(path: Path, image) -> Path:
-    """Write an overlay next to its destination under a temporary name."""
-    from calib.measure import write_image
-
-    handle, temporary = tempfile.mkstemp(
-        prefix=f".{path.stem}.",
-        suffix=path.suffix or ".png",
-        dir=path.parent if str(path.parent) else ".",
-    )
-    os.close(handle)
-    write_image(temporary, image)
-    return Path(temporary)
-
-
 def _report(result, args: argparse.Namespace) -> str:
     if args.json:
         data = (
@@ -233,6 +222,7 @@ def run(args: argparse.Namespace) -> int:
 
     from calib.errors import MeasureError
     from calib.measure import draw_overlay
+    from calib.measure.overlay import encode_image, image_format
 
     if args.px_per_mm is not None and not args.px_per_mm > 0:
         raise MeasureError(f"--px-per-mm must be positive, got {args.px_per_mm}")
@@ -241,27 +231,25 @@ def run(args: argparse.Namespace) -> int:
     circle = _drum_circle(args)
     overlays = _overlay_paths(args.inputs, args.overlay)
     for path in overlays:
-        if path is not None and not path.parent.exists():
+        if path is None:
+            continue
+        check_output(path, inputs=args.inputs, option="--overlay", error=MeasureError)
+        image_format(path)
+        if not path.parent.exists():
             raise MeasureError(f"{path}: the folder {path.parent} does not exist")
-    reports, staged, failures = [], [], []
-    try:
-        for name, overlay in zip(args.inputs, overlays, strict=True):
-            try:
-                result, image, drawn = _measure(name, args, circle)
-            except MeasureError as exc:
-                if not args.keep_going:
-                    raise
-                failures.append(str(exc))
-                continue
-            if overlay is not None:
-                staged.append((_stage(overlay, draw_overlay(image, drawn)), overlay))
-            reports.append(_report(result, args))
-        for temporary, final in staged:
-            os.replace(temporary, final)
-        staged = []
-    finally:
-        for temporary, _ in staged:
-            temporary.unlink(missing_ok=True)
+    reports, encoded, failures = [], [], []
+    for name, overlay in zip(args.inputs, overlays, strict=True):
+        try:
+            result, image, drawn = _measure(name, args, circle)
+        except MeasureError as exc:
+            if not args.keep_going:
+                raise
+            failures.append(str(exc))
+            continue
+        if overlay is not None:
+            encoded.append((overlay, encode_image(overlay, draw_overlay(image, drawn))))
+        reports.append(_report(result, args))
+    write_all_atomic(encoded, error=MeasureError)
     for report in reports:
         print(report)
     for failure in failures:

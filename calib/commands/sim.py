@@ -8,8 +8,13 @@ import sys
 from pathlib import Path
 
 from calib.errors import ParamError, SimulationError
+from calib.output_paths import check_output
 
 __all__ = ["register", "run"]
+
+#: What a run folder may hold before its params.json is written (lock, log, temporary files).
+_RUN_SCRATCH = frozenset({"run.lock", "log.txt", "params.json.tmp", "result.json.tmp"})
+_RUN_RECORDS = ("params.json", "result.json")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -35,7 +40,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     seeds.add_argument("--seed", type=int, help="random seed")
     seeds.add_argument("--seeds", metavar="LIST", help="run once per seed and summarise, e.g. 1-5 or 1,2,7")
     p.add_argument("--workers", type=int, help="with --seeds: runs in parallel (default one per core)")
-    p.add_argument("--out", type=Path, help="run directory (default runs/<rig>/<run id>; with --seeds, OUT/seed-N)")
+    p.add_argument("--out", help="run directory: new, empty or this run's own (default runs/<rig>/<run id>; "
+                   "with --seeds, OUT/seed-N)")
     p.add_argument("--timeout", type=float, default=3600.0, help="wall-time limit in seconds (default 3600)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--list-params", action="store_true", help="print the rig's parameters with defaults and exit")
@@ -43,7 +49,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from calib.sim import simulate
+    from calib.sim import resolve_params, simulate
     from calib.sim.materials import load_material
     from calib.sim.params import parse_assignment
     from calib.sim.schema import rig_specs
@@ -58,7 +64,12 @@ def run(args: argparse.Namespace) -> int:
         return _run_seeds(args, material, overrides)
     if args.workers is not None:
         raise ParamError("--workers: only with --seeds (one run uses one core)")
-    outcome = simulate(args.rig, material=material, fidelity=args.fidelity, overrides=overrides, seed=args.seed, run_dir=args.out, timeout_s=args.timeout)
+    out = None
+    if args.out is not None:
+        out = _out_folder(args)
+        params = resolve_params(args.rig, material=material, fidelity=args.fidelity, overrides=overrides, seed=args.seed)
+        _check_run_folder(out, args.rig, params)
+    outcome = simulate(args.rig, material=material, fidelity=args.fidelity, overrides=overrides, seed=args.seed, run_dir=out, timeout_s=args.timeout)
     if args.json:
         json.dump(outcome, sys.stdout, sort_keys=True)
         sys.stdout.write("\n")
@@ -68,12 +79,73 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _out_folder(args: argparse.Namespace) -> Path:
+    """``--out`` as a folder path; refuses an empty path, a file, an input's folder, campaign data."""
+    material = [args.material] if args.material else []
+    out = check_output(args.out, inputs=material, option="--out", folder=True, error=ParamError)
+    if out.exists() and not out.is_dir():
+        raise ParamError(f"--out {out}: is a file; give a run folder")
+    return out
+
+
+def _check_run_folder(folder: Path, rig: str, params: dict, option: str = "--out") -> None:
+    """Refuse ``folder`` unless it is new, empty or a folder of this very run (same rig and params).
+
+    A folder holding another run's ``params.json`` or ``result.json`` would be overwritten, and
+    a non-empty folder that is not a run folder would get run files among its own.
+    """
+    if not folder.exists():
+        return
+    if not folder.is_dir():
+        raise ParamError(f"{option} {folder}: is a file; give a run folder")
+    wanted = json.loads(json.dumps(params))
+    records = [name for name in _RUN_RECORDS if (folder / name).exists()]
+    for name in records:
+        try:
+            data = json.loads((folder / name).read_text())
+        except (OSError, UnicodeDecodeError, ValueError):
+            raise ParamError(f"{option} {folder}: holds an unreadable {name} (another run's?); "
+                             "choose another --out or remove the folder") from None
+        if name == "result.json" and isinstance(data, dict) and data.get("rig") not in (None, rig):
+            raise ParamError(f"{option} {folder}: holds a run of rig {data.get('rig')!r}, not {rig!r}; "
+                             "choose another --out or remove the folder")
+        found = data.get("params") if name == "result.json" and isinstance(data, dict) else data
+        if found != wanted:
+            raise ParamError(f"{option} {folder}: holds another run ({name} {_difference(found, wanted)}); "
+                             "choose another --out or remove the folder")
+    if not records:
+        others = sorted(p.name for p in folder.iterdir() if p.name not in _RUN_SCRATCH)
+        if others:
+            raise ParamError(f"{option} {folder}: not empty and not a run folder (holds {others[0]}); "
+                             "give a new or empty folder")
+
+
+def _difference(found, wanted: dict) -> str:
+    """How a run folder's recorded params differ from the wanted ones, in a few words."""
+    if not isinstance(found, dict):
+        return "is not a parameter table"
+    missing = object()
+    differ = sorted(k for k in set(wanted) | set(found) if found.get(k, missing) != wanted.get(k, missing))
+    return "has other values of " + ", ".join(differ[:4]) + (", ..." if len(differ) > 4 else "")
+
+
 def _run_seeds(args: argparse.Namespace, material, overrides: dict) -> int:
+    from calib.sim import resolve_params
     from calib.sim.replicates import headline_figure, parse_seeds, simulate_seeds
 
     seeds = parse_seeds(args.seeds)
+    out = None
+    if args.out is not None:
+        out = _out_folder(args)
+        records = [name for name in _RUN_RECORDS if (out / name).exists()]
+        if records:
+            raise ParamError(f"--out {out}: is a run folder (holds {records[0]}); with --seeds it holds "
+                             "seed-N folders, give another")
+        for seed in seeds:
+            params = resolve_params(args.rig, material=material, fidelity=args.fidelity, overrides=overrides, seed=seed)
+            _check_run_folder(out / f"seed-{seed}", args.rig, params)
     report = simulate_seeds(args.rig, seeds, material=material, fidelity=args.fidelity, overrides=overrides,
-                            out_dir=args.out, timeout_s=args.timeout, workers=args.workers)
+                            out_dir=out, timeout_s=args.timeout, workers=args.workers)
     if args.json:
         json.dump(report, sys.stdout, sort_keys=True)
         sys.stdout.write("\n")

@@ -3,14 +3,14 @@
 The overlay is what a user looks at to trust a number, and what the report embeds: the
 boundary points used (red), the fitted flank or surface lines extended a little (green), the
 base line or drum circle (blue), the angles with their R², and any warning in a red banner.
-:func:`write_image` writes atomically (temporary file, then ``os.replace``), so an
-interrupted or failed run never leaves half an image behind.
+:func:`write_image` writes atomically (:func:`calib.output_paths.write_atomic`: a temporary
+file beside the target, then ``os.replace``), so an interrupted or failed run never leaves
+half an image, or a temporary file, behind.
 """
 
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import cv2
@@ -18,8 +18,9 @@ import numpy as np
 
 from calib.errors import MeasureError
 from calib.measure.results import DrumResult, FlankFit, PileResult
+from calib.output_paths import write_atomic
 
-__all__ = ["draw_overlay", "encode_png", "write_image"]
+__all__ = ["IMAGE_SUFFIXES", "draw_overlay", "encode_image", "encode_png", "image_format", "write_image"]
 
 RED, GREEN, BLUE, WHITE, BLACK, YELLOW = (
     (40, 40, 230),
@@ -159,6 +160,32 @@ def encode_png(image: np.ndarray) -> bytes:
     return data.tobytes()
 
 
+#: The image formats an overlay can be written in (by suffix; no suffix is PNG).
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+
+
+def image_format(path: str | os.PathLike) -> str:
+    """The suffix of the format ``path`` is written in (no suffix: ``.png``).
+
+    Raises
+    ------
+    MeasureError
+        Unknown suffix (names ``path``).
+    """
+    suffix = Path(path).suffix.lower() or ".png"
+    if suffix not in IMAGE_SUFFIXES:
+        raise MeasureError(f"{path}: cannot write an overlay in this format (use .png or .jpg)")
+    return suffix
+
+
+def encode_image(path: str | os.PathLike, image: np.ndarray) -> bytes:
+    """The bytes of ``image`` in the format of ``path``'s suffix (:func:`image_format`)."""
+    ok, data = cv2.imencode(image_format(path), image)
+    if not ok:
+        raise MeasureError(f"{path}: OpenCV could not encode the overlay")
+    return data.tobytes()
+
+
 def write_image(path: str | os.PathLike, image: np.ndarray) -> Path:
     """Write an image atomically; the format follows the suffix (.png, .jpg, ...).
 
@@ -168,25 +195,4 @@ def write_image(path: str | os.PathLike, image: np.ndarray) -> Path:
         Unknown suffix or the folder cannot be written.
     """
     path = Path(path)
-    suffix = path.suffix.lower() or ".png"
-    ok, data = (
-        cv2.imencode(suffix, image)
-        if suffix in (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
-        else (False, None)
-    )
-    if not ok:
-        raise MeasureError(f"{path}: cannot write an overlay in this format (use .png or .jpg)")
-    directory = path.parent if str(path.parent) else Path(".")
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
-        try:
-            with os.fdopen(handle, "wb") as stream:
-                stream.write(data.tobytes())
-            os.replace(temporary, path)
-        except BaseException:
-            Path(temporary).unlink(missing_ok=True)
-            raise
-    except OSError as exc:
-        raise MeasureError(f"{path}: cannot write the overlay ({exc.strerror or exc})") from exc
-    return path
+    return write_atomic(path, encode_image(path, image), error=MeasureError)

@@ -4,22 +4,24 @@
 written), draws the figures and renders in a temporary folder, and only then moves the
 finished files into place with ``os.replace``: a PDF or HTML page at the requested path is
 always complete, never half-written, and a failed report leaves no output behind.
-With ``html``, the page's images go to ``<stem>_files/`` beside it.
+With ``html``, the page's images go to ``<stem>_files/`` beside it. An output that is an
+input of the study or a file the campaign owns (``calibrated.json``, ``runs.sqlite``,
+``stages/``...: :func:`calib.output_paths.check_output`) is refused before anything is drawn.
 """
 
 from __future__ import annotations
 
 import logging
 import os
-import secrets
 import shutil
 import tempfile
 from pathlib import Path
 
 from calib.errors import ReportError
+from calib.output_paths import check_output, same_path, temporary_beside
 from calib.report.context import build_context
 from calib.report.figures import FigureWriter
-from calib.report.study import read_study
+from calib.report.study import StudyFiles, read_study
 
 __all__ = ["TEMPLATE", "render_html", "render_pdf", "template_dir", "write_report"]
 
@@ -90,7 +92,40 @@ def _temporary_beside(path: Path) -> Path:
     """A fresh hidden name next to ``path`` (same file system, so ``os.replace`` is atomic);
     the file is created by its writer, with the usual permissions."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    return path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    return temporary_beside(path)
+
+
+def _study_inputs(study: StudyFiles) -> list[str]:
+    """The files a study was made from (study file, material file, photos), as study.json says."""
+    data = study.study
+    found = [
+        (data.get("resolved") or {}).get("study_file"),
+        (data.get("material") or {}).get("file"),
+        *((data.get("target") or {}).get("photos") or ()),
+    ]
+    return [str(path) for path in found if isinstance(path, str) and path]
+
+
+def _check_outputs(study: StudyFiles, pdf: Path | None, html: Path | None) -> None:
+    """Refuse outputs that would overwrite an input of the study or the campaign's files.
+
+    In the study directory only the report's own names are free (``report.pdf`` or any new
+    top-level name); ``calibrated.json``, ``runs.sqlite``, ``study.json``, ``stages/``... are
+    the campaign's (:mod:`calib.output_paths`).
+    """
+    inputs = _study_inputs(study)
+    if pdf is not None:
+        check_output(pdf, inputs=inputs, option="-o", report=True, error=ReportError)
+    if html is None:
+        return
+    check_output(html, inputs=inputs, option="--html", report=True, error=ReportError)
+    if pdf is not None and same_path(pdf, html):
+        raise ReportError(f"-o {pdf} and --html {html}: the same file; give two names")
+    figures = html.parent / f"{html.stem}_files"
+    check_output(figures, inputs=inputs, option="--html images folder", folder=True, report=True,
+                 error=ReportError)
+    if pdf is not None and Path(pdf).resolve().is_relative_to(figures.resolve()):
+        raise ReportError(f"-o {pdf}: inside {figures}, the folder --html {html} replaces; write elsewhere")
 
 
 def _publish_folder(source: Path, target: Path) -> None:
@@ -119,6 +154,7 @@ def write_report(study_dir: str | Path, pdf: str | Path | None = None, html: str
         pdf = study.root / "report.pdf"
     pdf = Path(pdf) if pdf is not None else None
     html = Path(html) if html is not None else None
+    _check_outputs(study, pdf, html)
     prefix = f"{html.stem}_files" if html is not None else "figures"
     templates = template_dir()
     with tempfile.TemporaryDirectory(prefix="calib-report-") as scratch:
@@ -127,11 +163,13 @@ def write_report(study_dir: str | Path, pdf: str | Path | None = None, html: str
         context = build_context(study, writer)
         text = render_html(context, templates)
         pdf_temporary = None
+        current = pdf
         try:
             if pdf is not None:
                 pdf_temporary = _temporary_beside(pdf)
                 render_pdf(text, scratch, pdf_temporary)
             if html is not None:
+                current = html
                 html_temporary = _temporary_beside(html)
                 try:
                     html_temporary.write_text(text, encoding="utf-8")
@@ -141,7 +179,10 @@ def write_report(study_dir: str | Path, pdf: str | Path | None = None, html: str
                 finally:
                     html_temporary.unlink(missing_ok=True)
             if pdf_temporary is not None:
+                current = pdf
                 os.replace(pdf_temporary, pdf)
+        except OSError as exc:  # name the user's path, not the temporary one
+            raise ReportError(f"{current}: cannot write the report ({exc.strerror or exc})") from None
         finally:
             if pdf_temporary is not None:
                 pdf_temporary.unlink(missing_ok=True)
