@@ -11,10 +11,11 @@ from __future__ import annotations
 import argparse
 import importlib
 import pkgutil
+import sqlite3
 import sys
 
 from calib import __version__
-from calib.errors import CalibError
+from calib.errors import CalibError, InputError
 
 __all__ = ["build_parser", "main"]
 
@@ -41,6 +42,22 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _check_common_options(args: argparse.Namespace) -> None:
+    """Options several commands share, checked before the command does anything.
+
+    ``--timeout`` (``calib sim``, ``calib breakage simulate``): a wall-time limit must be a
+    positive number of seconds (0, a negative number or nan would kill every run at once or
+    never).
+    """
+    timeout = getattr(args, "timeout", None)
+    if isinstance(timeout, (int, float)) and not (timeout > 0):  # also nan
+        raise InputError(f"--timeout {timeout:g}: must be a positive number of seconds")
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -48,15 +65,32 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 0
     try:
+        _check_common_options(args)
         return int(args.func(args) or 0)
     except CalibError as exc:
         if args.debug:
             raise
         print(f"Error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except sqlite3.DatabaseError as exc:  # a backstop: the run index names its file (campaign.store)
+        if args.debug:
+            raise
+        print(f"Error: a database is not readable ({_one_line(exc)}); rerun with --debug to see which", file=sys.stderr)
+        return 1
+    except UnicodeDecodeError as exc:  # a backstop: the readers name their files
+        if args.debug:
+            raise
+        print(f"Error: a file is not UTF-8 text (byte {exc.start}: {exc.reason}); rerun with --debug to see which",
+              file=sys.stderr)
+        return 1
     except BrokenPipeError:  # output piped into `head` and closed early
         sys.stderr.close()
         return 0
+    except OSError as exc:  # a file that cannot be read or written (permission, a folder, a full disk)
+        if args.debug or not exc.filename:
+            raise
+        print(f"Error: {exc.filename}: {exc.strerror or _one_line(exc)}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         if args.debug:
             raise

@@ -202,10 +202,15 @@ def fit_breakage(
     """
     from scipy.stats import t as student_t
 
-    if not 0 < confidence < 1:
+    if not (isinstance(confidence, (int, float)) and 0 < confidence < 1):  # also nan
         raise BreakageError(f"confidence must be in (0, 1), got {confidence!r}")
     if interval not in ("profile", "wald"):
         raise BreakageError(f"interval must be 'profile' or 'wald', got {interval!r}")
+    if reference_size_m is not None and not (
+        isinstance(reference_size_m, (int, float)) and not isinstance(reference_size_m, bool)
+        and np.isfinite(reference_size_m) and reference_size_m > 0
+    ):
+        raise BreakageError(f"reference size L_ref must be a positive number of metres, got {reference_size_m!r}")
     if data.size_m is not None and reference_size_m is None:
         sizes = np.unique(data.size_m)
         if sizes.size > 1:

@@ -50,6 +50,10 @@ class Backend:
     def result(self, future: Any) -> dict[str, Any]:
         return future.result()
 
+    def running(self, futures: set) -> set:
+        """The futures a worker has started and not finished (queued ones are not)."""
+        return {f for f in futures if f.running()}
+
     def abort(self, futures: set) -> None:
         for f in futures:
             f.cancel()
@@ -132,6 +136,10 @@ class DaskBackend(Backend):
         except TimeoutError:
             return set(), set(futures)
         return set(done), set(pending)
+
+    def running(self, futures: set) -> set:
+        """Dask does not say whether a pending task is on a worker yet: none is known running."""
+        return set()
 
     def abort(self, futures: set) -> None:
         self._client.cancel(list(futures))

@@ -13,7 +13,12 @@ first centre run *is* the ascent run at that point). For each point:
 3. a point whose every attempt failed is reported; :func:`run_points` then raises
    :class:`~calib.errors.CampaignError` unless the stage accepts missing points.
 
-Ctrl-C stops the backend's runs, marks their rows ``interrupted`` and re-raises.
+A run sent to the backend is recorded ``queued`` (no start time); it becomes ``running``, with
+its start time, once a worker has taken it (a backend that cannot tell, Dask, keeps it
+``queued`` until it ends, then records the worker's start time). Ctrl-C stops the backend's
+runs, marks the running rows ``interrupted`` and the queued ones ``cancelled``, and re-raises.
+The runs each stage used are kept in :attr:`RunContext.used_runs` (the pipeline records them
+in the stage's decision, so a later session can check they are still done).
 """
 
 from __future__ import annotations
@@ -83,6 +88,8 @@ class RunContext:
     logger: Any
     progress: bool | None = None
     retry_failed: bool = False
+    #: stage -> run ids of the finished runs its points used (this session)
+    used_runs: dict[str, set[str]] = field(default_factory=dict)
 
     def params(self, values: dict[str, float], seed: int) -> dict[str, Any]:
         rig = self.study.rig
@@ -104,6 +111,7 @@ def _run_points(ctx: RunContext, stage: str, points: list[RunPoint], require_all
     bar = StageProgress(stage, len(points), enabled=ctx.progress)
     inflight: dict[Any, tuple[list[int], int, str]] = {}
     by_run: dict[str, Any] = {}
+    started: set[str] = set()  # run ids recorded as running (a worker has them)
 
     def finish(i: int, status: str) -> None:
         outcomes[i].status = status
@@ -149,8 +157,8 @@ def _run_points(ctx: RunContext, stage: str, points: list[RunPoint], require_all
                 attempt += 1
                 continue
             task = RunTask(rig, params, str(run_dir), study.target.response, study.rig.timeout_s)
-            ctx.store.record(stage, rid, label=point.label, attempt=attempt, status="running", seed=seed,
-                             started=now_utc(), finished=None, error=None, response=None)
+            ctx.store.record(stage, rid, label=point.label, attempt=attempt, status="queued", seed=seed,
+                             started=None, finished=None, error=None, response=None, wall_s=None)
             future = ctx.backend.submit(task)
             inflight[future] = ([i], attempt, rid)
             by_run[rid] = future
@@ -164,6 +172,7 @@ def _run_points(ctx: RunContext, stage: str, points: list[RunPoint], require_all
             start(i, 0)
         while inflight:
             done, _ = ctx.backend.wait(set(inflight))
+            _mark_started(ctx, stage, inflight, done, started)
             if interrupted():
                 raise KeyboardInterrupt
             for future in done:
@@ -192,6 +201,7 @@ def _run_points(ctx: RunContext, stage: str, points: list[RunPoint], require_all
         raise
     finally:
         bar.close()
+    ctx.used_runs.setdefault(stage, set()).update(o.run_id for o in outcomes if o.status == "done" and o.run_id)
     failed = [o for o in outcomes if o.status != "done"]
     if failed and require_all:
         first = failed[0]
@@ -201,6 +211,16 @@ def _run_points(ctx: RunContext, stage: str, points: list[RunPoint], require_all
             f"(--retry-failed runs failed attempts again). Last error: {first.error}"
         )
     return outcomes
+
+
+def _mark_started(ctx: RunContext, stage: str, inflight: dict[Any, tuple[list[int], int, str]], done: set,
+                  started: set[str]) -> None:
+    """Record as ``running`` (with its start time) each queued run a worker has taken since."""
+    for future in ctx.backend.running(set(inflight) - done):
+        rid = inflight[future][2]
+        if rid not in started:
+            started.add(rid)
+            ctx.store.record(stage, rid, status="running", started=now_utc())
 
 
 def _failed(ctx: RunContext, stage: str, out: PointOutcome, rid: str, attempt: int, seed: int, error: str,

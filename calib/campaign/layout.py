@@ -24,7 +24,9 @@
                                     repeats, solutions: [{solution, settings, predicted, n, failed,
                                     run_ids, seeds, mean, sd, cv_percent, relative_error_percent}],
                                     chosen (a solution rank)}, decision.json
-      calibrated.json               final parameter table: params (every factor), rig_params (the
+      calibrated.json               final parameter table: computed_for {study, target,
+                                    study_sha256, decisions {stage: sha256}} (what it is the
+                                    result of: otherwise it is stale), params (every factor), rig_params (the
                                     full resolved rig dict, no seed), target {response, value, sd},
                                     achieved (mean of the chosen solution's repeats),
                                     achieved_stats {mean, sd, cv_percent, n, solution, predicted},
@@ -37,7 +39,9 @@
       batch/<stage>/                ``calib export-batch``: table.txt and batch_run.py
 
 Every ``decision.json`` is ``{"schema_version", "stage", "decision", "reason", "inputs":
-{file: sha256}, "outputs": {file: sha256}, ...}`` with paths relative to STUDY_DIR. Besides
+{file: sha256}, "outputs": {file: sha256}, "runs_used": [run_id, ...], ...}`` with paths
+relative to STUDY_DIR (``runs_used``: the runs its figures come from; a stage one of whose
+runs is no longer done is redone). Besides
 files, ``inputs`` holds ``"study.json#<stage>"``: the SHA-256 of the part of the resolved study
 the stage depends on. A stage is done exactly when its ``decision.json`` exists, its inputs
 hash as recorded and its outputs are unchanged; it reads only earlier stages' files, so

@@ -5,12 +5,19 @@ measured target), then takes each stage in order: a stage whose ``decision.json`
 (same inputs, unchanged outputs) is skipped; otherwise it runs, reusing every run that is
 already done, and writes its files and decision. Finally ``calibrated.json`` is written. A
 second ``calib run`` on a finished study starts no simulation; on a partly done study it fills
-only the gaps; after an upstream change only what depends on it is redone.
+only the gaps; after an upstream change only what depends on it is redone. A stage whose
+decision is current but one of whose runs is no longer done (its ``result.json`` truncated or
+edited) is redone, which redoes that run. ``calibrated.json`` records what it was computed
+for (:mod:`calib.campaign.result`), so a result of another target or study shows as stale.
+The study's ``[target] response`` is checked against the rig's figures before anything runs.
 """
 
 from __future__ import annotations
 
+import json
+import os
 import shutil
+import socket
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -21,18 +28,22 @@ from calib.campaign.executor import RunContext
 from calib.campaign.layout import LOCK, StudyLayout, default_study_dir
 from calib.campaign.progress import campaign_logger
 from calib.campaign.records import (
+    broken_runs,
     input_hashes,
     read_json,
+    record_runs_used,
     sha256_file,
     stage_is_current,
     write_json,
 )
+from calib.campaign.result import computed_for
+from calib.campaign.rigs import now_utc, rig_responses
 from calib.campaign.stages import pipeline_for
 from calib.campaign.store import RunStore
 from calib.campaign.study import Study
-from calib.errors import CampaignError
+from calib.errors import CampaignError, StudyError
 
-__all__ = ["CALIBRATED_SCHEMA_VERSION", "run_campaign", "study_dir_for"]
+__all__ = ["CALIBRATED_SCHEMA_VERSION", "check_response", "run_campaign", "study_dir_for"]
 
 CALIBRATED_SCHEMA_VERSION = 1
 
@@ -40,6 +51,16 @@ CALIBRATED_SCHEMA_VERSION = 1
 def study_dir_for(study: Study, out: str | Path | None = None) -> Path:
     """The study folder: ``out``, or ``runs/<study name>/``."""
     return Path(out) if out else default_study_dir(study.name)
+
+
+def check_response(study: Study) -> None:
+    """Refuse a ``[target] response`` the study's rig does not report (before any run)."""
+    valid = rig_responses(study.rig.name)
+    if valid is None or study.target.response in valid:
+        return
+    where = study.path or f"study {study.name}"
+    raise StudyError(f"{where}: [target] response: {study.target.response!r} is not a figure of rig "
+                     f"{study.rig.name!r} (valid: {', '.join(valid)})")
 
 
 def _prepare(study: Study, layout: StudyLayout, logger) -> Study:
@@ -86,9 +107,11 @@ def run_campaign(
     until : str, optional
         Stop after this stage.
     """
+    check_response(study)
     layout = StudyLayout(study_dir_for(study, out))
     layout.create()
     lock = _lock(layout)
+    RunStore(layout.index).close()  # a corrupt index is refused before the study folder is written to
     logger = campaign_logger(layout.log)
     say = echo or (lambda line: None)
     clock = time.perf_counter()
@@ -106,12 +129,13 @@ def run_campaign(
         for module in pipeline_for(study):
             stage = module.STAGE
             hashes = input_hashes(layout, study, stage, module.inputs(ctx))
-            if stage_is_current(layout, stage, hashes):
+            if stage_is_current(layout, stage, hashes) and not _broken(ctx, stage):
                 decision = read_json(layout.decision(stage))
                 state = "up to date"
             else:
                 started = time.perf_counter()
-                decision = module.run(ctx)
+                module.run(ctx)
+                decision = record_runs_used(layout, stage, sorted(ctx.used_runs.get(stage, ())))
                 state = f"done in {time.perf_counter() - started:.1f} s"
             line = f"{stage}: {decision['decision']} ({state})"
             logger.info("%s -- %s", line, decision["reason"])
@@ -132,8 +156,21 @@ def run_campaign(
         lock.close()
 
 
+def _broken(ctx: RunContext, stage: str) -> list[str]:
+    """The runs a current stage used that are no longer done (logged: the stage is redone)."""
+    done = [r["run_id"] for r in ctx.store.rows(stage) if r["status"] == "done"]
+    broken = broken_runs(ctx.layout, stage, ctx.study.rig.name, done)
+    if broken:
+        ctx.logger.warning("%s: %d run(s) it used have no valid result.json (first: %s); redoing the stage",
+                           stage, len(broken), broken[0])
+    return broken
+
+
 def _lock(layout: StudyLayout):
-    """Hold the study folder's lock file for this campaign (the kernel frees it if we die)."""
+    """Hold the study folder's lock file for this campaign (the kernel frees it if we die).
+
+    The file holds the owner (pid, host, start time) for ``calib status``.
+    """
     import fcntl
 
     handle = (layout.root / LOCK).open("a+")
@@ -143,6 +180,9 @@ def _lock(layout: StudyLayout):
         handle.close()
         raise CampaignError(f"{layout.root}: another 'calib run' is working on this study folder; wait for it "
                             "or stop it first") from None
+    handle.truncate(0)
+    handle.write(json.dumps({"pid": os.getpid(), "host": socket.gethostname(), "started": now_utc()}) + "\n")
+    handle.flush()
     return handle
 
 
@@ -193,6 +233,7 @@ def _write_calibrated(ctx: RunContext, campaign_wall_s: float) -> dict[str, Any]
         hashes[layout.relative(layout.decision(module.STAGE))] = sha256_file(layout.decision(module.STAGE))
     data = {
         "schema_version": CALIBRATED_SCHEMA_VERSION,
+        "computed_for": computed_for(study, layout),
         "study": study.name,
         "rig": study.rig.name,
         "fidelity": study.rig.fidelity,

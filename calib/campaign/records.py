@@ -1,8 +1,10 @@
 """Stage files: atomic writes, hashes, and ``decision.json`` (which marks a stage done).
 
 A stage writes its outputs first and its decision last, recording the SHA-256 of what it read
-(``inputs``) and of what it wrote (``outputs``). :func:`stage_is_current` is the one test of
-whether a stage must run again.
+(``inputs``) and of what it wrote (``outputs``); the pipeline then adds ``runs_used``, the run
+ids its figures come from. :func:`stage_is_current` is the test of whether a stage's files
+must be redone; :func:`broken_runs` lists the runs it used that are no longer done (a
+truncated or edited ``result.json``): such a stage is redone too, which redoes those runs.
 """
 
 from __future__ import annotations
@@ -14,11 +16,14 @@ from pathlib import Path
 from typing import Any
 
 from calib.campaign.layout import StudyLayout
+from calib.campaign.rigs import run_is_done
 from calib.errors import CampaignError
 from calib.sim.engine import file_sha256 as sha256_file
 
 __all__ = [
     "DECISION_SCHEMA_VERSION",
+    "broken_runs",
+    "record_runs_used",
     "read_decision",
     "read_json",
     "sha256_file",
@@ -61,6 +66,9 @@ def write_json(path: Path, data: Any) -> Path:
 def read_json(path: Path) -> Any:
     try:
         return json.loads(Path(path).read_text())
+    except UnicodeDecodeError as exc:
+        raise CampaignError(f"{path}: not UTF-8 text (byte {exc.start}: {exc.reason}); delete it to recompute "
+                            "its stage") from None
     except (OSError, json.JSONDecodeError) as exc:
         raise CampaignError(f"{path}: cannot be read ({exc}); delete it to recompute its stage") from None
 
@@ -116,3 +124,28 @@ def stage_is_current(layout: StudyLayout, stage: str, inputs: dict[str, str]) ->
         if not path.is_file() or sha256_file(path) != digest:
             return False
     return True
+
+
+def record_runs_used(layout: StudyLayout, stage: str, run_ids: list[str]) -> dict[str, Any]:
+    """Add ``runs_used`` (sorted run ids) to the stage's decision; returns the decision."""
+    decision = read_json(layout.decision(stage))
+    decision["runs_used"] = sorted(run_ids)
+    write_json(layout.decision(stage), decision)
+    return decision
+
+
+def broken_runs(layout: StudyLayout, stage: str, rig: str, fallback: list[str] | None = None) -> list[str]:
+    """The runs the stage's decision used whose ``result.json`` no longer parses or validates.
+
+    A decision from before ``runs_used`` was recorded is checked against ``fallback`` (the
+    index's ``done`` rows of the stage).
+    """
+    try:
+        decision = read_decision(layout, stage)
+    except CampaignError:
+        return []
+    if decision is None:
+        return []
+    used = decision.get("runs_used")
+    ids = used if isinstance(used, list) else list(fallback or [])
+    return [rid for rid in ids if not run_is_done(rig, layout.run_dir(str(rid)))]

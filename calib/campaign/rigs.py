@@ -11,6 +11,7 @@ any other exception is a bug and propagates.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from dataclasses import dataclass
@@ -27,8 +28,11 @@ from calib.campaign.fake_rig import (
     run_fake,
 )
 from calib.errors import ParamError, SimulationError
+from calib.sim.analysis import RESPONSES
+from calib.sim.runner import run_id as content_id
 
 __all__ = [
+    "RIG_RESPONSES",
     "RunTask",
     "available_rigs",
     "now_utc",
@@ -38,7 +42,13 @@ __all__ = [
     "resolve_run_params",
     "response_of",
     "rig_exists",
+    "rig_responses",
+    "run_is_done",
 ]
+
+#: What ``[target] response`` may name: the scalar figures of each rig's analysis
+#: (:data:`calib.sim.analysis.RESPONSES`) and the fake rig's. A rig missing here is not checked.
+RIG_RESPONSES: dict[str, tuple[str, ...]] = {FAKE_RIG: ("repose_angle_deg",), **RESPONSES}
 
 
 def available_rigs() -> list[str]:
@@ -90,13 +100,46 @@ def resolve_run_params(
     return resolve_params(rig, material=material, fidelity=fidelity, overrides=overrides, seed=seed)
 
 
-def finished_result(rig: str, params: dict[str, Any], run_dir: Path) -> dict[str, Any] | None:
-    """The valid result of this exact run, if it is done; else None (a run is done exactly then)."""
-    if rig == FAKE_RIG:
-        return load_fake_result(run_dir, params)
-    from calib.sim.runner import load_result
+def rig_responses(rig: str) -> tuple[str, ...] | None:
+    """The responses a study on ``rig`` may calibrate (None: the rig's figures are not listed)."""
+    return RIG_RESPONSES.get(rig)
 
-    return load_result(run_dir, rig, params)
+
+def finished_result(rig: str, params: dict[str, Any], run_dir: Path) -> dict[str, Any] | None:
+    """The valid result of this exact run, if it is done; else None (a run is done exactly then).
+
+    Valid: ``result.json`` parses, is of this rig and schema, echoes ``params``, has its
+    metrics table (and, for a YADE rig, unchanged engine files and its raw files).
+    """
+    if rig == FAKE_RIG:
+        result = load_fake_result(run_dir, params)
+    else:
+        from calib.sim.runner import load_result
+
+        result = load_result(run_dir, rig, params)
+    if result is None or not isinstance(result.get("metrics"), dict):
+        return None
+    return result
+
+
+def run_is_done(rig: str, run_dir: Path) -> bool:
+    """Whether the run in ``run_dir`` is done: its ``result.json`` is valid and is this run's.
+
+    The params it echoes must hash to the folder's run id (a run is keyed by its params).
+    """
+    try:
+        result = json.loads((Path(run_dir) / "result.json").read_text())
+    except (OSError, ValueError):
+        return False
+    params = result.get("params") if isinstance(result, dict) else None
+    if not isinstance(params, dict):
+        return False
+    try:
+        if content_id(rig, params) != Path(run_dir).name:
+            return False
+    except (TypeError, ValueError):
+        return False
+    return finished_result(rig, params, Path(run_dir)) is not None
 
 
 def response_of(rig: str, run_dir: Path, result: dict[str, Any], response: str) -> float:

@@ -1,21 +1,29 @@
-"""``calib status STUDY``: per stage, its state and its runs (done, failed, running).
+"""``calib status STUDY``: per stage, its state and its runs (done, failed, queued, running...).
 
-A stage is ``done`` (its decision is current), ``stale`` (its decision is there but its
-inputs or outputs changed since: the next ``calib run`` redoes it), ``running`` (runs
-recorded, no decision yet) or ``pending``. The run counts come from the index; a run left
-``running`` by a killed campaign whose result is there counts as done.
+A stage is ``done`` (its decision is current and every run it used is still done), ``stale``
+(its decision is there but its inputs, outputs or runs changed since: the next ``calib run``
+redoes it), ``running`` (runs recorded, no decision yet) or ``pending``. The run counts come
+from the index, checked against the folder's owner: when no ``calib run`` holds the study
+folder's lock, a run recorded ``running`` was stopped (``interrupted``, or ``done`` if its
+result is there and valid) and one recorded ``queued`` never started (``cancelled``). The
+result is shown as current only when ``calibrated.json`` was computed for this study and its
+stages (:mod:`calib.campaign.result`); otherwise it is said to be stale.
 """
 
 from __future__ import annotations
 
+import fcntl
+import json
 from pathlib import Path
 from typing import Any
 
-from calib.campaign.layout import StudyLayout
-from calib.campaign.records import input_hashes, read_json, stage_is_current
+from calib.campaign.layout import LOCK, StudyLayout
+from calib.campaign.records import broken_runs, input_hashes, read_json, stage_is_current
+from calib.campaign.result import CURRENT, calibrated_state
+from calib.campaign.rigs import run_is_done
 from calib.errors import CalibError, StudyError
 
-__all__ = ["campaign_status", "format_status", "open_study"]
+__all__ = ["campaign_owner", "campaign_status", "format_status", "open_study"]
 
 
 def open_study(target: str | Path):
@@ -41,6 +49,52 @@ def open_study(target: str | Path):
     return study, layout
 
 
+def campaign_owner(layout: StudyLayout) -> dict[str, Any] | None:
+    """The ``calib run`` working on the folder now (pid, host, started), or None if none is.
+
+    A live campaign holds the flock of ``.lock`` (the kernel frees it when the process dies,
+    even by kill -9), so the lock, not the pid, decides; the pid and host are for the user.
+    """
+    path = layout.root / LOCK
+    if not path.is_file():
+        return None
+    with path.open("r") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except OSError:
+            try:
+                owner = json.loads(handle.read() or "{}")
+            except ValueError:
+                owner = {}
+            return owner if isinstance(owner, dict) else {}
+        fcntl.flock(handle, fcntl.LOCK_UN)
+    return None
+
+
+def _run_counts(layout: StudyLayout, rig: str, rows: list[dict[str, Any]], alive: bool) -> dict[str, dict[str, int]]:
+    """Per stage, the runs by status, with the rows of a dead campaign told as they are."""
+    counts: dict[str, dict[str, int]] = {}
+    for row in rows:
+        status = row["status"]
+        if not alive and status in ("running", "queued"):
+            if run_is_done(rig, layout.run_dir(row["run_id"])):
+                status = "done"
+            else:
+                status = "interrupted" if status == "running" else "cancelled"
+        stage = counts.setdefault(row["stage"], {})
+        stage[status] = stage.get(status, 0) + 1
+    return counts
+
+
+def _stage_state(layout: StudyLayout, study, stage: str, module, ctx, done_ids: list[str]) -> str:
+    """``done`` when the decision is current and its runs are all still done, else ``stale``."""
+    try:
+        current = stage_is_current(layout, stage, input_hashes(layout, study, stage, module.inputs(ctx)))
+    except CalibError:
+        current = False
+    return "done" if current and not broken_runs(layout, stage, study.rig.name, done_ids) else "stale"
+
+
 def campaign_status(target: str | Path) -> dict[str, Any]:
     """The status of a study as a dict (``stages``: one entry per stage, in order)."""
     from calib.campaign.backends import InlineBackend
@@ -49,13 +103,15 @@ def campaign_status(target: str | Path) -> dict[str, Any]:
     from calib.campaign.store import RunStore
 
     study, layout = open_study(target)
-    counts: dict[str, dict[str, int]] = {}
-    walls: dict[str, float] = {}
+    owner = campaign_owner(layout)
+    rows: list[dict[str, Any]] = []
     if layout.index.is_file():
         with RunStore(layout.index, readonly=True) as store:
-            counts = store.counts()
-            for row in store.rows():
-                walls[row["stage"]] = walls.get(row["stage"], 0.0) + (row["wall_s"] or 0.0)
+            rows = store.rows()
+    counts = _run_counts(layout, study.rig.name, rows, owner is not None)
+    walls: dict[str, float] = {}
+    for row in rows:
+        walls[row["stage"]] = walls.get(row["stage"], 0.0) + (row["wall_s"] or 0.0)
     ctx = RunContext(study, layout, None, InlineBackend(), None)
     stages = []
     for module in pipeline_for(study):
@@ -63,38 +119,65 @@ def campaign_status(target: str | Path) -> dict[str, Any]:
         decision_path = layout.decision(stage)
         runs = counts.get(stage, {})
         if decision_path.is_file():
-            try:
-                current = stage_is_current(layout, stage, input_hashes(layout, study, stage, module.inputs(ctx)))
-            except CalibError:
-                current = False
-            state = "done" if current else "stale"
+            done_ids = [r["run_id"] for r in rows if r["stage"] == stage and r["status"] == "done"]
+            state = _stage_state(layout, study, stage, module, ctx, done_ids)
             decision = read_json(decision_path).get("decision", "")
         else:
             state, decision = ("running" if runs else "pending"), ""
         stages.append({"stage": stage, "state": state, "decision": decision, "runs": runs,
                        "wall_s": round(walls.get(stage, 0.0), 1)})
     out = {"study": study.name, "folder": str(layout.root), "rig": study.rig.name, "stages": stages,
-           "calibrated": layout.calibrated.is_file()}
+           "owner": owner, "calibrated": layout.calibrated.is_file()}
     if layout.calibrated.is_file():
-        cal = read_json(layout.calibrated)
-        out["result"] = {"params": cal["params"], "achieved": cal["achieved"],
-                         "relative_error_percent": cal["relative_error_percent"]}
+        out["result"] = _result(layout, study, stages)
     return out
+
+
+def _result(layout: StudyLayout, study, stages: list[dict[str, Any]]) -> dict[str, Any]:
+    """``calibrated.json``'s figures and whether they are current (``state``, ``reason``)."""
+    try:
+        cal = read_json(layout.calibrated)
+    except CalibError as exc:
+        return {"state": "stale", "reason": str(exc), "params": {}, "achieved": None, "relative_error_percent": None}
+    verdict = calibrated_state(layout, study, cal)
+    if verdict["state"] == CURRENT:
+        redo = next((s for s in stages if s["state"] != "done"), None)
+        if redo is not None:
+            verdict = {"state": "stale", "reason": f"stage {redo['stage']} is {redo['state']} (the result was "
+                                                   "computed from its old runs); 'calib run' recomputes it"}
+    return {"state": verdict["state"], "reason": verdict["reason"], "params": cal.get("params") or {},
+            "achieved": cal.get("achieved"), "relative_error_percent": cal.get("relative_error_percent")}
+
+
+_RUN_COLUMNS = ("done", "failed", "queued", "running", "interrupted", "cancelled")
 
 
 def format_status(status: dict[str, Any]) -> str:
     """The status as a table."""
-    lines = [f"study {status['study']} ({status['rig']}) in {status['folder']}", "",
-             f"{'stage':<11s} {'state':<8s} {'done':>5s} {'failed':>6s} {'running':>7s} {'wall s':>8s}  decision"]
+    owner = status.get("owner")
+    head = f"study {status['study']} ({status['rig']}) in {status['folder']}"
+    if owner is not None:
+        head += f"; 'calib run' working on it (pid {owner.get('pid', '?')} on {owner.get('host', '?')})"
+    lines = [head, "", f"{'stage':<11s} {'state':<8s} " + " ".join(f"{c:>{max(len(c), 5)}s}" for c in _RUN_COLUMNS)
+             + f" {'wall s':>8s}  decision"]
     for s in status["stages"]:
         r = s["runs"]
-        running = r.get("running", 0) + r.get("interrupted", 0)
-        lines.append(f"{s['stage']:<11s} {s['state']:<8s} {r.get('done', 0):>5d} {r.get('failed', 0):>6d} "
-                     f"{running:>7d} {s['wall_s']:>8.1f}  {s['decision']}")
-    if "result" in status:
-        res = status["result"]
-        params = ", ".join(f"{k} = {v:.4g}" for k, v in res["params"].items())
-        lines += ["", f"calibrated: {params}", f"achieved {res['achieved']:.3f} ({res['relative_error_percent']:.2f}% from target)"]
-    else:
-        lines += ["", "not calibrated yet (calib run STUDY.toml continues where it stopped)"]
+        cells = " ".join(f"{r.get(c, 0):>{max(len(c), 5)}d}" for c in _RUN_COLUMNS)
+        lines.append(f"{s['stage']:<11s} {s['state']:<8s} {cells} {s['wall_s']:>8.1f}  {s['decision']}")
+    lines += [""] + _result_lines(status.get("result"))
     return "\n".join(lines)
+
+
+def _result_lines(res: dict[str, Any] | None) -> list[str]:
+    """The result's lines: current, or stale/unknown with the reason and the old figures."""
+    if res is None:
+        return ["not calibrated yet (calib run STUDY.toml continues where it stopped)"]
+    params = ", ".join(f"{k} = {v:.4g}" for k, v in res["params"].items())
+    figures = (f"achieved {res['achieved']:.3f} ({res['relative_error_percent']:.2f}% from the target it was "
+               "computed for)" if res.get("achieved") is not None else "")
+    if res["state"] == CURRENT:
+        return [f"calibrated: {params}",
+                f"achieved {res['achieved']:.3f} ({res['relative_error_percent']:.2f}% from target)"]
+    label = "STALE" if res["state"] == "stale" else "UNKNOWN PROVENANCE"
+    return [f"calibrated.json is {label}, not the current result: {res['reason']}",
+            *([f"old result: {params}; {figures}"] if params else [])]

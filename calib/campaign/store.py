@@ -2,8 +2,9 @@
 
 The index mirrors the run directories; it never decides that a run is done (a valid
 ``result.json`` does). One row per (stage, run_id): the label of the design point, the attempt
-(0, or 1 for the retry with another seed), the status (``running``: sent to a worker and not
-finished, ``done``, ``failed``, ``interrupted``), the seed, UTC start and finish, wall seconds (measured by the worker, YADE's
+(0, or 1 for the retry with another seed), the status (``queued``: sent to the backend, no
+worker has it yet; ``running``: a worker started it, not finished; ``done``; ``failed``;
+``interrupted``: stopped while running; ``cancelled``: stopped while queued), the seed, UTC start and finish, wall seconds (measured by the worker, YADE's
 start-up and the analysis included; for a run found already done, its ``result.json`` wall
 time), the response and the error with the log's tail. Only the controller writes it (workers only write run directories), in
 WAL mode so ``calib status`` can read while a campaign runs.
@@ -16,6 +17,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+
+from calib.errors import CampaignError
 
 __all__ = ["INDEX_SCHEMA_VERSION", "RunStore"]
 
@@ -47,15 +50,20 @@ class RunStore:
 
     def __init__(self, path: str | Path, *, readonly: bool = False) -> None:
         self.path = Path(path)
-        if readonly:
-            self._db = sqlite3.connect(f"file:{self.path}?mode=ro", uri=True, timeout=30)
-        else:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._db = sqlite3.connect(self.path, timeout=30)
-            self._db.execute("PRAGMA journal_mode=WAL")
-            self._db.executescript(_SCHEMA)
-            self._db.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)", (str(INDEX_SCHEMA_VERSION),))
-            self._db.commit()
+        try:
+            if readonly:
+                self._db = sqlite3.connect(f"file:{self.path}?mode=ro", uri=True, timeout=30)
+                self._db.execute("SELECT count(*) FROM sqlite_master").fetchone()  # a corrupt file fails here
+            else:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                self._db = sqlite3.connect(self.path, timeout=30)
+                self._db.execute("PRAGMA journal_mode=WAL")
+                self._db.executescript(_SCHEMA)
+                self._db.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)", (str(INDEX_SCHEMA_VERSION),))
+                self._db.commit()
+        except sqlite3.DatabaseError as exc:
+            raise CampaignError(f"{self.path}: not a readable SQLite run index ({exc}); move it away and run again "
+                                "(finished runs are found again by their result.json)") from None
         self._db.row_factory = sqlite3.Row
 
     def close(self) -> None:
@@ -80,7 +88,7 @@ class RunStore:
         row = self.get(stage, run_id)
         with self._write() as db:
             if row is None:
-                values = {"label": "", "status": "running", **fields, "stage": stage, "run_id": run_id}
+                values = {"label": "", "status": "queued", **fields, "stage": stage, "run_id": run_id}
                 names = ", ".join(values)
                 db.execute(f"INSERT INTO runs ({names}) VALUES ({', '.join('?' * len(values))})", tuple(values.values()))
             elif fields:
@@ -100,9 +108,14 @@ class RunStore:
         return [dict(r) for r in cursor]
 
     def mark_interrupted(self) -> int:
-        """Rows still ``running`` become ``interrupted`` (after Ctrl-C); returns how many."""
+        """After Ctrl-C: ``running`` rows become ``interrupted``, ``queued`` ones ``cancelled``.
+
+        Returns how many were running.
+        """
         with self._write() as db:
-            return db.execute("UPDATE runs SET status = 'interrupted' WHERE status = 'running'").rowcount
+            n = db.execute("UPDATE runs SET status = 'interrupted' WHERE status = 'running'").rowcount
+            db.execute("UPDATE runs SET status = 'cancelled' WHERE status = 'queued'")
+            return n
 
     def counts(self) -> dict[str, dict[str, int]]:
         """Per stage, the number of rows by status."""

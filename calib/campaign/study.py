@@ -15,6 +15,7 @@ import math
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
+from calib.campaign.layout import SEQUENTIAL_STAGE, STAGES
 from calib.errors import StudyError
 
 __all__ = [
@@ -29,6 +30,7 @@ __all__ = [
     "Study",
     "TargetSpec",
     "ValidationOptions",
+    "result_hash",
 ]
 
 STUDY_SCHEMA_VERSION = 1
@@ -40,7 +42,27 @@ def _need(ok: bool, where: str, problem: str) -> None:
 
 
 def _finite(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:  # an int too long for a float
+        return False
+
+
+def _whole(value: Any, low: int, high: int) -> bool:
+    """A whole number (not a bool) in ``[low, high]``."""
+    return isinstance(value, int) and not isinstance(value, bool) and low <= value <= high
+
+
+#: Upper bounds on the counts of a study (runs, steps, repeats): far above any study in use, and
+#: low enough that a typo (an extra few zeros) is an error at load, not a campaign that never ends.
+_MAX_COUNT = 1000
+_MAX_SEED = 2**63 - 1
+
+
+def _count(value: Any, where: str, low: int, what: str, high: int = _MAX_COUNT) -> None:
+    _need(_whole(value, low, high), where, f"{what} (a whole number from {low} to {high}), got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -59,7 +81,7 @@ class FactorSpec:
         _need(self.low < self.high, where, f"low ({self.low:g}) must be below high ({self.high:g})")
         if self.hold is None:
             object.__setattr__(self, "hold", _tidy((self.low + self.high) / 2.0))
-        _need(_finite(self.hold), where, "hold must be a finite number")
+        _need(_finite(self.hold), where, f"hold must be a finite number, got {self.hold!r}")
 
     @property
     def centre(self) -> float:
@@ -82,7 +104,8 @@ class RigSpec:
     fixed: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        _need(_finite(self.timeout_s) and self.timeout_s > 0, "[rig] timeout_s", "must be a positive number of seconds")
+        _need(_finite(self.timeout_s) and self.timeout_s > 0, "[rig] timeout_s",
+              f"must be a positive number of seconds, got {self.timeout_s!r}")
 
 
 @dataclass(frozen=True)
@@ -141,12 +164,14 @@ class ScreeningOptions:
         _need(_replicates_ok(self.replicates), "[screening] replicates", _REPLICATES_RULE)
         _need(self.design in ("plackett_burman", "factorial"), "[screening] design",
               f"{self.design!r} is not one of plackett_burman, factorial")
-        _need(self.runs in (12, 20, 24), "[screening] runs", f"Plackett-Burman designs have 12, 20 or 24 runs, not {self.runs}")
-        _need(self.center_points >= 0, "[screening] center_points", "must be 0 or more")
-        _need(0 < self.alpha < 1, "[screening] alpha", f"must be between 0 and 1, got {self.alpha}")
-        _need(self.top_k >= 0, "[screening] top_k", "must be 0 (select by alpha) or more")
-        _need(1 <= self.min_factors <= self.max_factors, "[screening] min_factors",
-              f"must be between 1 and max_factors ({self.max_factors}), got {self.min_factors}")
+        _need(_whole(self.runs, 12, 24) and self.runs in (12, 20, 24), "[screening] runs",
+              f"Plackett-Burman designs have 12, 20 or 24 runs, not {self.runs!r}")
+        _count(self.center_points, "[screening] center_points", 0, "must be 0 or more")
+        _need(_finite(self.alpha) and 0 < self.alpha < 1, "[screening] alpha", f"must be between 0 and 1, got {self.alpha!r}")
+        _count(self.top_k, "[screening] top_k", 0, "must be 0 (select by alpha) or more")
+        _count(self.max_factors, "[screening] max_factors", 1, "must be 1 or more")
+        _need(_whole(self.min_factors, 1, self.max_factors), "[screening] min_factors",
+              f"must be between 1 and max_factors ({self.max_factors}), got {self.min_factors!r}")
 
 
 @dataclass(frozen=True)
@@ -166,7 +191,8 @@ class AscentOptions:
         _need(_finite(self.step) and self.step > 0, "[ascent] step", "must be a positive coded step")
         _need(self.step_rule in ("equal", "proportional"), "[ascent] step_rule", f"{self.step_rule!r} is not equal or proportional")
         _need(self.start in ("edge", "centre"), "[ascent] start", f"{self.start!r} is not edge or centre")
-        _need(self.max_steps >= 3, "[ascent] max_steps", "must be 3 or more")
+        _need(isinstance(self.enabled, bool), "[ascent] enabled", f"expected true or false, got {self.enabled!r}")
+        _count(self.max_steps, "[ascent] max_steps", 3, "must be 3 or more", 100)
         _need(self.direction in ("auto", "ascent", "descent"), "[ascent] direction", f"{self.direction!r} is not auto, ascent or descent")
 
 
@@ -186,14 +212,16 @@ class RsmOptions:
     def __post_init__(self) -> None:
         _need(_replicates_ok(self.replicates), "[rsm] replicates", _REPLICATES_RULE)
         _need(self.design in ("bbd", "ccd"), "[rsm] design", f"{self.design!r} is not bbd or ccd")
-        _need(self.center_points >= 1, "[rsm] center_points", "must be 1 or more (the centre run)")
+        _count(self.center_points, "[rsm] center_points", 1, "must be 1 or more (the centre run)")
         _need(self.ccd_kind in ("circumscribed", "inscribed", "face-centred"), "[rsm] ccd_kind",
               f"{self.ccd_kind!r} is not circumscribed, inscribed or face-centred")
         named = ("rotatable", "orthogonal", "spherical", "practical")
-        _need(self.ccd_alpha in named or (_finite(self.ccd_alpha) and self.ccd_alpha > 0), "[rsm] ccd_alpha",
+        _need((isinstance(self.ccd_alpha, str) and self.ccd_alpha in named) or (_finite(self.ccd_alpha) and self.ccd_alpha > 0),
+              "[rsm] ccd_alpha",
               f"{self.ccd_alpha!r} is not a positive number or one of {', '.join(named)}")
         _need(self.model in ("linear", "2fi", "quadratic"), "[rsm] model", f"{self.model!r} is not linear, 2fi or quadratic")
-        _need(0 < self.alpha < 1, "[rsm] alpha", "must be between 0 and 1")
+        _need(isinstance(self.reduce, bool), "[rsm] reduce", f"expected true or false, got {self.reduce!r}")
+        _need(_finite(self.alpha) and 0 < self.alpha < 1, "[rsm] alpha", f"must be between 0 and 1, got {self.alpha!r}")
 
 
 @dataclass(frozen=True)
@@ -204,8 +232,8 @@ class OptimizeOptions:
     starts: int = 0
 
     def __post_init__(self) -> None:
-        _need(self.solutions >= 1, "[optimize] solutions", "must be 1 or more")
-        _need(self.starts >= 0, "[optimize] starts", "must be 0 (automatic) or more")
+        _count(self.solutions, "[optimize] solutions", 1, "must be 1 or more")
+        _count(self.starts, "[optimize] starts", 0, "must be 0 (automatic) or more", 100_000)
 
 
 @dataclass(frozen=True)
@@ -226,12 +254,14 @@ class ValidationOptions:
     max_repeats: int = 20
 
     def __post_init__(self) -> None:
-        _need(self.solutions >= 1, "[validation] solutions", "must be 1 or more")
-        _need(self.repeats >= 1, "[validation] repeats", "must be 1 or more")
+        _count(self.solutions, "[validation] solutions", 1, "must be 1 or more")
+        _count(self.repeats, "[validation] repeats", 1, "must be 1 or more")
+        _count(self.confirm_repeats, "[validation] confirm_repeats", 0, "must be 0 (no confirmation) or more")
         _need(self.confirm_repeats == 0 or self.confirm_repeats > self.repeats, "[validation] confirm_repeats",
               f"must be 0 (no confirmation) or more than repeats ({self.repeats})")
-        _need(math.isfinite(self.ci_half_width_deg) and self.ci_half_width_deg >= 0,
+        _need(_finite(self.ci_half_width_deg) and self.ci_half_width_deg >= 0,
               "[validation] ci_half_width_deg", "must be 0 (no precision asked) or a positive number")
+        _count(self.max_repeats, "[validation] max_repeats", 2, "must be 2 or more")
         _need(self.max_repeats >= max(self.repeats, self.confirm_repeats, 2), "[validation] max_repeats",
               f"must be at least repeats ({self.repeats}), confirm_repeats ({self.confirm_repeats}) and 2")
 
@@ -263,12 +293,13 @@ class SequentialOptions:
     validation_repeats: int = 3
 
     def __post_init__(self) -> None:
-        _need(self.budget >= 2, "[sequential] budget", "must be 2 or more runs")
-        _need(0 < self.relative_tolerance < 1, "[sequential] relative_tolerance", "must be between 0 and 1 (0.02: 2 %)")
-        _need(self.n_sd > 0, "[sequential] n_sd", "must be positive")
-        _need(self.n_initial == 0 or 2 <= self.n_initial <= self.budget, "[sequential] n_initial",
+        _count(self.budget, "[sequential] budget", 2, "must be 2 or more runs", 10_000)
+        _need(_finite(self.relative_tolerance) and 0 < self.relative_tolerance < 1, "[sequential] relative_tolerance",
+              "must be between 0 and 1 (0.02: 2 %)")
+        _need(_finite(self.n_sd) and self.n_sd > 0, "[sequential] n_sd", "must be a positive number")
+        _need(_whole(self.n_initial, 0, self.budget) and self.n_initial != 1, "[sequential] n_initial",
               "must be 0 (automatic) or between 2 and the budget")
-        _need(self.validation_repeats >= 0, "[sequential] validation_repeats", "must be 0 or more")
+        _count(self.validation_repeats, "[sequential] validation_repeats", 0, "must be 0 or more")
 
 
 @dataclass(frozen=True)
@@ -280,8 +311,9 @@ class ExecutionOptions:
     retries: int = 1
 
     def __post_init__(self) -> None:
-        _need(self.workers >= 0, "[execution] workers", "must be 0 (one per core) or more")
-        _need(self.retries >= 0, "[execution] retries", "must be 0 or more")
+        _count(self.workers, "[execution] workers", 0, "must be 0 (one per core) or more", 10_000)
+        _need(isinstance(self.scheduler, str), "[execution] scheduler", f"expected an address (text), got {self.scheduler!r}")
+        _count(self.retries, "[execution] retries", 0, "must be 0 or more", 10)
 
 
 @dataclass(frozen=True)
@@ -308,7 +340,9 @@ class Study:
     input_hashes: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        _need(bool(self.name) and all(c.isalnum() or c in "_-." for c in self.name), "[study] name",
+        _need(_whole(self.seed, 0, _MAX_SEED), "[study] seed",
+              f"must be a whole number from 0 to 2**63 - 1 (it seeds every run), got {self.seed!r}")
+        _need(isinstance(self.name, str) and bool(self.name) and all(c.isalnum() or c in "_-." for c in self.name), "[study] name",
               f"{self.name!r} must be letters, digits, '_', '-' or '.' (it names the study folder)")
         names = [f.name for f in self.factors]
         _need(len(names) >= 2, "[factors]", "list 2 or more factors")
@@ -383,6 +417,18 @@ class Study:
             del common[stage]["replicates"]
         text = json.dumps(common, sort_keys=True, separators=(",", ":"), default=str)
         return hashlib.sha256(text.encode()).hexdigest()
+
+
+def result_hash(study: Study) -> str:
+    """SHA-256 of what ``calibrated.json`` depends on: every stage's part of the study, the target.
+
+    Recorded in ``calibrated.json`` (``computed_for``): a result whose hash is not the study's
+    is stale.
+    """
+    stages = (SEQUENTIAL_STAGE,) if study.stages.method == "sequential" else STAGES
+    key = {"method": study.stages.method, "stages": {s: study.stage_hash(s) for s in stages},
+           "target": {"response": study.target.response, "value": study.target.value, "sd": study.target.sd}}
+    return hashlib.sha256(json.dumps(key, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
 
 
 def _tidy(value: float) -> float:

@@ -43,15 +43,27 @@ _KEYS = {
 }
 
 
+def _show(value: Any, limit: int = 60) -> str:
+    """``repr(value)`` on one line, cut to about ``limit`` characters."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+_KIND_NAMES = {float: "a number", int: "a whole number", str: "text", list: "a list", bool: "true or false"}
+
+
 def _typed(value: Any, kind: type, where: str) -> Any:
     if kind is float and isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:
+            raise StudyError(f"{where}: {_show(value)} is too large a number") from None
     if kind is int and isinstance(value, float) and value.is_integer():
         return int(value)
     if kind is bool and not isinstance(value, bool):
-        raise StudyError(f"{where}: expected true or false, got {value!r}")
+        raise StudyError(f"{where}: expected true or false, got {_show(value)}")
     if not isinstance(value, kind) or (kind is not bool and isinstance(value, bool)):
-        raise StudyError(f"{where}: expected {kind.__name__}, got {value!r}")
+        raise StudyError(f"{where}: expected {_KIND_NAMES.get(kind, kind.__name__)}, got {_show(value)}")
     return value
 
 
@@ -87,9 +99,12 @@ def _options(doc: Mapping, name: str):
     return cls(**values)
 
 
-def _path(text: str, base: Path) -> Path:
-    p = Path(text).expanduser()
-    return (p if p.is_absolute() else base / p).resolve()
+def _path(text: str, base: Path, where: str = "path") -> Path:
+    try:
+        p = Path(text).expanduser()
+        return (p if p.is_absolute() else base / p).resolve()
+    except (OSError, ValueError, RuntimeError) as exc:  # a NUL byte, an unknown ~user, a symlink loop
+        raise StudyError(f"{where}: {_show(text)} is not a usable path ({exc})") from None
 
 
 def _factors(doc: Mapping, rig: str) -> tuple[s.FactorSpec, ...]:
@@ -120,8 +135,13 @@ def _factors(doc: Mapping, rig: str) -> tuple[s.FactorSpec, ...]:
     return tuple(out)
 
 
-def _check_against_rig(study: s.Study) -> str:
+def _check_against_rig(study: s.Study, given_holds: frozenset[str] = frozenset()) -> str:
     """Resolve the params at each factor's low, high and hold: the rig must accept them.
+
+    The material file is loaded first. When a point is refused, the parts are tried on their
+    own so that the error blames the key that is wrong: ``[fixed]`` alone, the ``[study] seed``,
+    each factor's low, high and hold alone (a hold not given is the range's midpoint); only a
+    refusal of the parts together is reported as such.
 
     Returns the SHA-256 of the params at the hold point (seed 0): the fingerprint of the rig's
     defaults, the material and the fidelity preset, so a change there redoes the stages.
@@ -132,17 +152,52 @@ def _check_against_rig(study: s.Study) -> str:
 
     held = study.held_values()
     rig = study.rig
+    if study.material_file:
+        from calib.sim.materials import load_material
+
+        try:
+            load_material(study.material_file)
+        except CalibError as exc:
+            raise StudyError(f"[material] file: {exc}") from None
+
+    def resolve(values: dict[str, float], seed: int) -> dict:
+        return resolve_run_params(rig.name, study.material_file, rig.fidelity, rig.fixed, values, seed)
+
+    def culprit() -> StudyError | None:
+        """After a failed resolve: the one part the rig refuses on its own, if there is one."""
+        try:
+            resolve({}, 0)
+        except CalibError as exc:
+            return StudyError(f"[fixed]: the rig does not accept these values: {exc}")
+        try:
+            resolve({}, study.seed)
+        except CalibError as exc:
+            return StudyError(f"[study] seed: {study.seed!r} is not a seed rig {rig.name!r} accepts ({exc})")
+        for f in study.factors:
+            for key in ("low", "high", "hold"):
+                value = getattr(f, key)
+                try:
+                    resolve({f.name: value}, study.seed)
+                except CalibError as exc:
+                    what = f"{key} {value:g}"
+                    if key == "hold" and f.name not in given_holds:
+                        what = f"hold {value:g} (the midpoint of low and high; give hold = ... to choose another)"
+                    return StudyError(f"[factors] {f.name}: {what} is outside what rig {rig.name!r} accepts ({exc})")
+        return None
+
     try:
-        params = resolve_run_params(rig.name, study.material_file, rig.fidelity, rig.fixed, held, 0)
+        params = resolve(held, 0)
     except CalibError as exc:
-        raise StudyError(f"[fixed]: the rig does not accept these values: {exc}") from None
+        raise culprit() or StudyError(
+            f"[factors]: the rig does not accept the factors at their hold values together ({exc})") from None
     for f in study.factors:
         for key in ("low", "high"):
             try:
-                resolve_run_params(rig.name, study.material_file, rig.fidelity, rig.fixed,
-                                   {**held, f.name: getattr(f, key)}, study.seed)
+                resolve({**held, f.name: getattr(f, key)}, study.seed)
             except CalibError as exc:
-                raise StudyError(f"[factors] {f.name}: {key} {getattr(f, key):g} is outside what rig {rig.name!r} accepts ({exc})") from None
+                raise culprit() or StudyError(
+                    f"[factors] {f.name}: {key} {getattr(f, key):g} is outside what rig {rig.name!r} accepts "
+                    f"with the other factors at their hold values ({exc})") from None
     text = json.dumps({"rig": rig.name, "params": params}, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
 
@@ -169,6 +224,9 @@ def study_from_mapping(
         for name in doc:
             if name not in (*_TABLES, "schema_version", "resolved"):
                 raise StudyError(f"[{name}]: unknown table (known: {', '.join(_TABLES)})")
+        resolved = doc.get("resolved") or {}
+        if not isinstance(resolved, Mapping):
+            raise StudyError(f"[resolved]: must be a table (written by calib in study.json), got {resolved!r}")
         head = _table(doc, "study", _KEYS["study"])
         if "name" not in head:
             raise StudyError("[study] name: missing (it names the study and its folder)")
@@ -185,7 +243,7 @@ def study_from_mapping(
         material = _table(doc, "material", _KEYS["material"])
         material_file = None
         if "file" in material:
-            path = _path(material["file"], base_dir)
+            path = _path(material["file"], base_dir, "[material] file")
             if not path.is_file():
                 raise StudyError(f"[material] file: {material['file']} does not exist (looked for {path})")
             material_file, hashes["material"] = str(path), file_sha256(path)
@@ -195,7 +253,7 @@ def study_from_mapping(
         target = _table(doc, "target", _KEYS["target"])
         photos = []
         for i, photo in enumerate(target.pop("photos", [])):
-            path = _path(_typed(photo, str, f"[target] photos[{i}]"), base_dir)
+            path = _path(_typed(photo, str, f"[target] photos[{i}]"), base_dir, f"[target] photos[{i}]")
             if not path.is_file():
                 raise StudyError(f"[target] photos[{i}]: {photo} does not exist (looked for {path})")
             photos.append(str(path))
@@ -210,10 +268,12 @@ def study_from_mapping(
             target=s.TargetSpec(photos=tuple(photos), **target),
             factors=_factors(doc, rig_table["name"]),
             **{name: _options(doc, name) for name in _OPTION_CLASSES},
-            path=str((doc.get("resolved") or {}).get("study_file") or source),
+            path=str(resolved.get("study_file") or source),
             input_hashes=hashes,
         )
-        study = replace(study, input_hashes={**study.input_hashes, "rig_params": _check_against_rig(study),
+        given_holds = frozenset(name for name, spec in _table(doc, "factors", None).items()
+                                if isinstance(spec, Mapping) and "hold" in spec)
+        study = replace(study, input_hashes={**study.input_hashes, "rig_params": _check_against_rig(study, given_holds),
                                              "engine": _engine_hash(study)})
     except StudyError as exc:
         raise StudyError(f"{source}: {exc}") from None
@@ -228,5 +288,7 @@ def load_study(path: str | Path) -> s.Study:
     try:
         doc = tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise StudyError(f"{path}: not valid TOML ({exc})") from None
+        raise StudyError(f"{path}: not valid TOML ({' '.join(str(exc).split())})") from None
+    except OSError as exc:
+        raise StudyError(f"{path}: cannot be read ({exc.strerror or exc})") from None
     return study_from_mapping(doc, path.resolve().parent, source=str(path), input_hashes={"study_file": file_sha256(path)})

@@ -72,8 +72,39 @@ def register(subparsers) -> None:
     parser.set_defaults(func=run, _breakage_parser=parser)
 
 
+#: Options checked before any work: name -> (attribute, lowest, highest, both ends excluded).
+_POSITIVE = ("reference_size_mm", "size_mm", "screw_diameter_mm", "timeout")
+_FRACTIONS = ("confidence", "probability")
+
+
+def _check_options(args: argparse.Namespace) -> None:
+    """Refuse a size, diameter or time limit that is not a positive number and a level outside (0, 1).
+
+    One line naming the option, before any file is read or any run starts (a size of 0 divided
+    the energies by zero inside the fit).
+    """
+    from calib.errors import BreakageError
+
+    for name in _POSITIVE:
+        value = getattr(args, name, None)
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise BreakageError(f"--{name.replace('_', '-')} {value:g}: must be a positive number")
+    for name in _FRACTIONS:
+        value = getattr(args, name, None)
+        if value is not None and not (math.isfinite(value) and 0 < value < 1):
+            raise BreakageError(f"--{name} {value:g}: must be between 0 and 1 (exclusive)")
+    for name, option in (("S_kg_J", "--S-kg-J"), ("E_ref_J_kg", "--E-ref-J-kg")):
+        value = getattr(args, name, None)
+        if value is not None and not math.isfinite(value):
+            raise BreakageError(f"{option} {value:g}: must be a finite number")
+    for value in getattr(args, "moisture", None) or []:
+        if not (math.isfinite(value) and 0 <= value <= 100):
+            raise BreakageError(f"--moisture {value:g}: must be a percentage from 0 to 100")
+
+
 def run(args: argparse.Namespace) -> int:
     """Dispatch ``calib breakage ACTION``; return the exit code."""
+    _check_options(args)
     if args.breakage_command == "fit":
         return _fit(args)
     if args.breakage_command == "critical-speed":

@@ -104,6 +104,14 @@ def _check_outputs(args: argparse.Namespace) -> None:
             raise InputError(f"--plots {args.plots}: is a file; give a folder for the plots")
 
 
+def _check_response(args: argparse.Namespace, factors) -> None:
+    """Refuse ``--response`` naming a factor (a factor fitted on itself is a perfect, empty fit)."""
+    names = [f.name for f in factors]
+    if args.response in names:
+        raise InputError(f"--response {args.response}: is a factor of {args.factors}, not a response; give the "
+                         f"response column of {args.data} (factors: {', '.join(names)})")
+
+
 def run(args: argparse.Namespace) -> int:
     """Fit, print the analysis, write FIT.json and plots if asked."""
     from calib.doe import read_factors
@@ -111,6 +119,7 @@ def run(args: argparse.Namespace) -> int:
 
     _check_outputs(args)
     factors = read_factors(args.factors)
+    _check_response(args, factors)
     frame = read_design_data(args.data)
     dummies = [d.strip() for d in args.dummies.split(",") if d.strip()]
     source = str(args.data)

@@ -1,7 +1,10 @@
 """``calib status STUDY``: progress of a campaign, per stage.
 
 STUDY is a study file (its folder is runs/<study name>/) or a study folder. For each stage:
-its state (done, stale, running, pending), runs done / failed / running, wall time, decision.
+its state (done, stale, running, pending), runs done / failed / queued / running /
+interrupted / cancelled (rows a killed campaign left running or queued are shown as
+interrupted or cancelled), wall time, decision; then the result, or why calibrated.json is
+stale (computed for another target or study, or from stages redone since).
 """
 
 from __future__ import annotations

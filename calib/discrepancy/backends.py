@@ -11,7 +11,7 @@ from __future__ import annotations
 import importlib
 from pathlib import Path
 
-from calib.discrepancy.case import Case
+from calib.discrepancy.case import Case, check_standin_names
 from calib.discrepancy.model import ConditionModel, DiscrepancyError
 
 __all__ = ["model_for_case"]
@@ -22,6 +22,7 @@ def model_for_case(case: Case, run_dir: str | Path) -> ConditionModel:
     if case.model.backend == "standin":
         from calib.discrepancy.standin import StandinModel
 
+        check_standin_names(case.factor_names, tuple(case.model.fixed))  # a case built without load_case
         return StandinModel()
     try:
         module = importlib.import_module("calib.discrepancy.yade_model")

@@ -59,16 +59,40 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from calib.discrepancy.model import DiscrepancyError
+from calib.discrepancy.effects import EFFECTS
+from calib.discrepancy.model import TIED_PAIRS, DiscrepancyError
+from calib.sim.schema import rig_specs
 
-__all__ = ["CASE_SCHEMA_VERSION", "BaseFactor", "Case", "DiscrepancyOptions", "ModelSpec", "load_case"]
+__all__ = ["CASE_SCHEMA_VERSION", "BaseFactor", "Case", "DiscrepancyOptions", "ModelSpec", "check_standin_names",
+           "load_case"]
 
 CASE_SCHEMA_VERSION = 1
 BACKENDS = ("yade", "standin")
 
 
 def _finite(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:  # an int too long for a float
+        return False
+
+
+def _show(value: Any, limit: int = 60) -> str:
+    """``repr(value)`` on one line, cut to about ``limit`` characters."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _whole(value: Any, low: int, high: int) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and low <= value <= high
+
+
+#: Upper bounds on a case's counts: far above any case in use, low enough that a typo is an error.
+MAX_SEEDS = 100
+MAX_ITERATIONS = 100
+MAX_WORKERS = 10_000
 
 
 @dataclass(frozen=True)
@@ -105,12 +129,18 @@ class ModelSpec:
     def __post_init__(self) -> None:
         if self.backend not in BACKENDS:
             raise DiscrepancyError(f"[model] backend: {self.backend!r} is not one of {', '.join(BACKENDS)}")
-        if self.seeds < 1:
-            raise DiscrepancyError("[model] seeds: must be 1 or more")
+        if self.backend == "yade":
+            from calib.sim.fidelity import FIDELITIES
+
+            if self.fidelity not in FIDELITIES:
+                raise DiscrepancyError(f"[model] fidelity: {_show(self.fidelity)} is not one of {', '.join(FIDELITIES)}")
+        if not _whole(self.seeds, 1, MAX_SEEDS):
+            raise DiscrepancyError(f"[model] seeds: must be a whole number from 1 to {MAX_SEEDS}, got {_show(self.seeds)}")
         if not (_finite(self.timeout_s) and self.timeout_s > 0):
-            raise DiscrepancyError("[model] timeout_s: must be a positive number of seconds")
-        if self.workers < 0:
-            raise DiscrepancyError("[model] workers: must be 0 (one per core) or more")
+            raise DiscrepancyError(f"[model] timeout_s: must be a positive number of seconds, got {_show(self.timeout_s)}")
+        if not _whole(self.workers, 0, MAX_WORKERS):
+            raise DiscrepancyError(f"[model] workers: must be 0 (one per core) or more, up to {MAX_WORKERS}, "
+                                   f"got {_show(self.workers)}")
 
 
 @dataclass(frozen=True)
@@ -122,11 +152,12 @@ class DiscrepancyOptions:
     fd_step: float = 0.1
 
     def __post_init__(self) -> None:
-        if not 0 < self.alpha < 1:
-            raise DiscrepancyError("[discrepancy] alpha: must be between 0 and 1")
-        if self.max_iterations < 1:
-            raise DiscrepancyError("[discrepancy] max_iterations: must be 1 or more")
-        if not 0 < self.fd_step <= 0.5:
+        if not (_finite(self.alpha) and 0 < self.alpha < 1):
+            raise DiscrepancyError(f"[discrepancy] alpha: must be between 0 and 1, got {_show(self.alpha)}")
+        if not _whole(self.max_iterations, 1, MAX_ITERATIONS):
+            raise DiscrepancyError(f"[discrepancy] max_iterations: must be a whole number from 1 to {MAX_ITERATIONS}, "
+                                   f"got {_show(self.max_iterations)}")
+        if not (_finite(self.fd_step) and 0 < self.fd_step <= 0.5):
             raise DiscrepancyError("[discrepancy] fd_step: must be in (0, 0.5] (a fraction of the factor range)")
 
 
@@ -146,7 +177,9 @@ class Case:
     directory: str = ""
 
     def __post_init__(self) -> None:
-        if not self.name or not all(c.isalnum() or c in "_-." for c in self.name):
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or not 0 <= self.seed < 2**63:
+            raise DiscrepancyError(f"[case] seed: must be a whole number from 0 to 2**63 - 1, got {_show(self.seed)}")
+        if not isinstance(self.name, str) or not self.name or not all(c.isalnum() or c in "_-." for c in self.name):
             raise DiscrepancyError(f"[case] name: {self.name!r} must be letters, digits, '_', '-' or '.'")
         names = [f.name for f in self.factors]
         if not names:
@@ -214,6 +247,39 @@ class Case:
         return hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()
 
 
+#: The rigs the stand-in models, and the rig keys its closed-form responses read.
+STANDIN_RIGS = ("cylinder_lift", "drum")
+STANDIN_INPUTS = ("static_friction_pp", "static_friction_pw", "rolling_friction_pp", "restitution_pp",
+                  "adhesion_surface_energy_pp_j_m2", "sphere_radius_m", "rod_lengths_m", "size_ratio_min",
+                  "size_ratio_max", "drum_speed_rpm")
+
+
+def _effect_parameters() -> set[str]:
+    return {p for effect in EFFECTS.values() for p in effect.parameter_names}
+
+
+def check_standin_names(factors: tuple[str, ...], fixed: tuple[str, ...]) -> None:
+    """Refuse stand-in names that would be silently ignored, as the YADE back end refuses them.
+
+    A factor must move one of the stand-in's inputs (directly, as a tied pair, or as an
+    effect's parameter): otherwise it would be "calibrated" without acting on anything. A
+    ``[model.fixed]`` key must be a parameter of a rig the stand-in models (or an effect's).
+    """
+    effects = _effect_parameters()
+    for name in factors:
+        keys = TIED_PAIRS.get(name, (name,))
+        if name not in effects and not set(keys) & set(STANDIN_INPUTS):
+            known = sorted({*STANDIN_INPUTS, *(t for t, pair in TIED_PAIRS.items() if set(pair) & set(STANDIN_INPUTS)),
+                            *effects})
+            raise DiscrepancyError(f"[factors.{name}]: not a parameter of the stand-in model, which would leave it "
+                                   f"uncalibrated (known: {', '.join(known)})")
+    rig_keys = {k for rig in STANDIN_RIGS for k in rig_specs(rig)}
+    for key in fixed:
+        if key not in effects and not set(TIED_PAIRS.get(key, (key,))) & rig_keys:
+            raise DiscrepancyError(f"[model.fixed] {key}: is a parameter of no rig of the stand-in model "
+                                   f"({', '.join(STANDIN_RIGS)} do not take it)")
+
+
 _TABLES = {"schema_version", "case", "model", "rigs", "factors", "conditions", "discrepancy"}
 _KEYS: dict[str, dict[str, type]] = {
     "case": {"name": str, "description": str, "seed": int},
@@ -224,14 +290,73 @@ _KEYS: dict[str, dict[str, type]] = {
 }
 
 
+_KIND_NAMES = {float: "a number", int: "a whole number", str: "text", list: "a list", dict: "a table"}
+
+
 def _typed(value: Any, kind: type, where: str) -> Any:
     if kind is float and _finite(value):
         return float(value)
+    if kind is float and isinstance(value, int) and not isinstance(value, bool):
+        raise DiscrepancyError(f"{where}: {_show(value)} is too large a number")
     if kind is int and isinstance(value, float) and value.is_integer():
         return int(value)
     if not isinstance(value, kind) or isinstance(value, bool):
-        raise DiscrepancyError(f"{where}: expected {kind.__name__}, got {value!r}")
+        raise DiscrepancyError(f"{where}: expected {_KIND_NAMES.get(kind, kind.__name__)}, got {_show(value)}")
     return value
+
+
+def _check_rigs(rigs: Mapping[str, Mapping[str, Any]], backend: str) -> None:
+    """``[rigs.<rig>]`` keys: parameters of that YADE rig, each value in its declared range."""
+    from calib.errors import ParamError
+    from calib.sim.schema import known_rigs, rig_specs
+
+    known = known_rigs()
+    for rig, table in rigs.items():
+        if rig not in known:
+            if backend == "yade":
+                raise DiscrepancyError(f"[rigs.{rig}]: not a YADE rig (known: {', '.join(known)})")
+            continue
+        try:
+            specs = rig_specs(rig)
+        except ParamError as exc:
+            raise DiscrepancyError(f"[rigs.{rig}]: {exc}") from None
+        for key, value in table.items():
+            if key not in specs:
+                raise DiscrepancyError(f"[rigs.{rig}] {key}: not a parameter of rig {rig!r}")
+            problem = specs[key].check(value)
+            if problem:
+                raise DiscrepancyError(f"[rigs.{rig}] {key}: {problem}")
+
+
+def _check_profile_file(directory: Path) -> None:
+    """An optional ``profile.csv`` beside the case: a CSV with a header, numeric radius_m and height_m."""
+    import numpy as np
+    import pandas as pd
+
+    path = directory / "profile.csv"
+    if not path.exists():
+        return
+    if not path.is_file():
+        raise DiscrepancyError(f"{path}: not a file")
+    try:
+        frame = pd.read_csv(path)
+    except pd.errors.EmptyDataError:
+        raise DiscrepancyError(f"{path}: empty file (columns: condition, replicate, radius_m, height_m)") from None
+    except (pd.errors.ParserError, UnicodeDecodeError, OSError, ValueError) as exc:
+        raise DiscrepancyError(f"{path}: not a readable CSV file ({' '.join(str(exc).split())})") from None
+    needed = ("condition", "replicate", "radius_m", "height_m")
+    missing = [c for c in needed if c not in frame.columns]
+    if missing:
+        raise DiscrepancyError(f"{path}: missing column(s) {', '.join(missing)} (need {', '.join(needed)})")
+    if frame.empty:
+        raise DiscrepancyError(f"{path}: no rows (one row per profile point: {', '.join(needed)})")
+    for column in ("radius_m", "height_m"):
+        values = pd.to_numeric(frame[column], errors="coerce").to_numpy(dtype=float)
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            row = int(bad[0])
+            raise DiscrepancyError(f"{path}: column {column} row {row + 2}: {_show(frame[column].iloc[row])} "
+                                   "is not a finite number")
 
 
 def _table(doc: Mapping, name: str, keys: Mapping[str, type], where: str) -> dict[str, Any]:
@@ -260,26 +385,43 @@ def case_from_mapping(doc: Mapping[str, Any], directory: Path) -> Case:
     model = _table(doc, "model", _KEYS["model"], "[model]")
     fixed = dict(model.pop("fixed", {}))
     for key, value in fixed.items():
+        if not isinstance(key, str) or not key:
+            raise DiscrepancyError(f"[model.fixed]: key {_show(key)} is not a name")
         if not _finite(value):
             raise DiscrepancyError(f"[model.fixed] {key}: expected a finite number, got {value!r}")
     if model.get("material"):
-        material = (directory / model["material"]).resolve()
+        try:
+            material = (directory / model["material"]).resolve()
+        except (OSError, ValueError, RuntimeError) as exc:  # a NUL byte, a symlink loop
+            raise DiscrepancyError(f"[model] material: {_show(model['material'])} is not a usable path ({exc})") from None
         if not material.is_file():
             raise DiscrepancyError(f"[model] material: {material} does not exist")
+        from calib.errors import CalibError
+        from calib.sim.materials import load_material
+
+        try:
+            load_material(material)
+        except CalibError as exc:
+            raise DiscrepancyError(f"[model] material: {exc}") from None
         model["material"] = str(material)
     rigs = doc.get("rigs", {})
     if not isinstance(rigs, Mapping) or not all(isinstance(v, Mapping) for v in rigs.values()):
         raise DiscrepancyError("[rigs]: must hold one table [rigs.<rig>] of rig keys per rig")
+    _check_rigs(rigs, model.get("backend", "yade"))
     factors_doc = doc.get("factors", {})
     if not isinstance(factors_doc, Mapping):
         raise DiscrepancyError("[factors]: must hold one table [factors.<name>] per factor")
     factors = []
     for name, table in factors_doc.items():
+        if not isinstance(table, Mapping):
+            raise DiscrepancyError(f"[factors.{name}]: must be a table with low and high, got {_show(table)}")
         values = _table({name: table}, name, _KEYS["factor"], f"[factors.{name}]")
         for key in ("low", "high"):
             if key not in values:
                 raise DiscrepancyError(f"[factors.{name}] {key}: missing")
         factors.append(BaseFactor(name, **values))
+    if model.get("backend", ModelSpec.backend) == "standin":
+        check_standin_names(tuple(f.name for f in factors), tuple(fixed))
     conditions = _table(doc, "conditions", _KEYS["conditions"], "[conditions]")
     for key in ("variables", "held_out"):
         if not all(isinstance(v, str) and v for v in conditions.get(key, [])):
@@ -304,8 +446,12 @@ def load_case(path: str | Path) -> Case:
     try:
         doc = tomllib.loads(path.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise DiscrepancyError(f"{path}: not valid TOML ({exc})") from None
+        raise DiscrepancyError(f"{path}: not valid TOML ({' '.join(str(exc).split())})") from None
+    except OSError as exc:
+        raise DiscrepancyError(f"{path}: cannot be read ({exc.strerror or exc})") from None
     try:
-        return case_from_mapping(doc, path.parent.resolve())
+        case = case_from_mapping(doc, path.parent.resolve())
     except DiscrepancyError as exc:
         raise DiscrepancyError(f"{path}: {exc}") from None
+    _check_profile_file(path.parent)
+    return case

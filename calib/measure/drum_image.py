@@ -25,7 +25,7 @@ from calib.errors import MeasureError
 from calib.measure.flanks import fit_line
 from calib.measure.results import DrumResult, DrumSeriesResult, FlankFit
 from calib.measure.segmentation import segment_material
-from calib.measure.sources import as_gray, iter_frames, read_image
+from calib.measure.sources import as_gray, check_min_r2, iter_frames, read_image
 
 __all__ = ["find_drum_circle", "measure_drum_frames", "measure_drum_image"]
 
@@ -215,8 +215,10 @@ def measure_drum_image(
     """
     if isinstance(image, (str, os.PathLike)):
         source = source or str(image)
+        check_min_r2(min_r2, source)
         image = read_image(image)
     source = source or "image"
+    check_min_r2(min_r2, source)
     if not 0.1 <= central_fraction <= 0.9:
         raise MeasureError(
             f"{source}: central fraction {central_fraction} is outside 0.1-0.9 drum radii"
@@ -295,6 +297,11 @@ def measure_drum_frames(
         The path cannot be read, or no frame could be measured.
     """
     source = str(path)
+    if "min_r2" in options:  # refused once, not frame by frame
+        check_min_r2(options["min_r2"], source)
+    central = options.get("central_fraction", 0.6)
+    if not (isinstance(central, (int, float)) and 0.1 <= central <= 0.9):  # also nan
+        raise MeasureError(f"{source}: central fraction {central} is outside 0.1-0.9 drum radii")
     results, labels, failed = [], [], []
     for label, frame in iter_frames(path, every=every, max_frames=max_frames):
         try:

@@ -32,7 +32,7 @@ from calib.measure.flanks import FlankLine, fit_straight_window
 from calib.measure.pile_outline import check_single_heap, find_base_line, runs, select_pile
 from calib.measure.results import FlankFit, PileResult
 from calib.measure.segmentation import segment_material
-from calib.measure.sources import as_gray, read_image
+from calib.measure.sources import as_gray, check_min_r2, read_image
 
 __all__ = ["flank_warnings", "measure_pile_image"]
 
@@ -125,8 +125,10 @@ def measure_pile_image(
     """
     if isinstance(image, (str, os.PathLike)):
         source = source or str(image)
+        check_min_r2(min_r2, source)
         image = read_image(image)
     source = source or "image"
+    check_min_r2(min_r2, source)
     if px_per_mm is not None and not (math.isfinite(px_per_mm) and px_per_mm > 0):
         raise MeasureError(f"{source}: pixels per mm must be a positive number, got {px_per_mm!r}")
     gray = as_gray(image, source)

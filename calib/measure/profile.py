@@ -24,6 +24,7 @@ from calib.measure.flanks import FlankLine, fit_straight_window
 from calib.measure.pile_image import flank_warnings
 from calib.measure.render import check_particles
 from calib.measure.results import FlankFit, PileResult
+from calib.measure.sources import check_min_r2
 
 __all__ = ["pile_axis_xy", "profile_angle", "surface_profile"]
 
@@ -152,6 +153,7 @@ def profile_angle(
     >>> abs(profile_angle(pile.positions, pile.radii).repose_angle_deg - 30.0) < 2.0
     True
     """
+    check_min_r2(min_r2, source)
     positions, radii = check_particles(positions_m, radii_m, source)
     if view_axis not in ("x", "y"):
         raise ValueError(f"view_axis must be 'x' or 'y', got {view_axis!r}")

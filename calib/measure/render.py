@@ -27,6 +27,21 @@ PLATE_ROW = 0.8
 _SHIFT = 4
 
 
+def _numeric_array(values, name: str, source: str) -> np.ndarray:
+    """``values`` as a float array; text, bools, objects or ragged lists are a :class:`MeasureError`."""
+    try:
+        array = np.asarray(values)
+    except ValueError as exc:  # ragged nested lists
+        raise MeasureError(f"{source}: {name} is not an array of numbers ({exc})") from None
+    if array.dtype.kind not in "iuf":
+        kinds = {"U": "text", "S": "bytes", "b": "true/false values", "O": "Python objects", "c": "complex numbers"}
+        raise MeasureError(
+            f"{source}: {name} must be numbers (metres), got {kinds.get(array.dtype.kind, 'values')} "
+            f"of type {array.dtype}"
+        )
+    return array.astype(float)
+
+
 def check_particles(
     positions_m: np.ndarray, radii_m: np.ndarray, source: str = "particles"
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -37,8 +52,8 @@ def check_particles(
     MeasureError
         Wrong shapes, fewer than 20 particles, non-finite values or non-positive radii.
     """
-    positions = np.asarray(positions_m, dtype=float)
-    radii = np.asarray(radii_m, dtype=float)
+    positions = _numeric_array(positions_m, "positions", source)
+    radii = _numeric_array(radii_m, "radii", source)
     if positions.ndim != 2 or positions.shape[1] != 3:
         raise MeasureError(
             f"{source}: positions must be an N x 3 array, got shape {positions.shape}"

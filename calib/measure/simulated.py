@@ -48,6 +48,10 @@ class SimulatedPile:
                 raise MeasureError(
                     f"{self.source}: {name} must hold {radii.size} values, got shape {np.shape(ids)}"
                 )
+            if ids is not None and np.asarray(ids).dtype.kind not in "iu":
+                raise MeasureError(
+                    f"{self.source}: {name} must be whole numbers, got values of type {np.asarray(ids).dtype}"
+                )
 
     @property
     def n_particles(self) -> int:

@@ -19,6 +19,7 @@ __all__ = [
     "IMAGE_SUFFIXES",
     "VIDEO_SUFFIXES",
     "as_gray",
+    "check_min_r2",
     "iter_frames",
     "read_image",
 ]
@@ -51,11 +52,66 @@ def read_image(path: str | os.PathLike) -> np.ndarray:
         data = np.fromfile(path, dtype=np.uint8)
     except OSError as exc:
         raise MeasureError(f"{path}: cannot be read ({exc.strerror or exc})") from exc
+    _check_complete(data, path)
     image = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
     if image is None:
         raise MeasureError(f"{path}: not a readable image (empty, corrupt or not an image format)")
     _check_size(image, str(path))
     return image
+
+
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def _check_complete(data: np.ndarray, path: Path) -> None:
+    """Refuse a truncated or corrupt PNG (or a JPEG without its end) before OpenCV decodes it.
+
+    OpenCV's decoders report such files on stderr from C (``libpng error: ...``) before
+    failing or returning half an image; here the file's structure is checked instead: a PNG's
+    chunks must be whole, with correct CRCs, from IHDR to IEND; a JPEG must hold its end
+    marker.
+    """
+    raw = data.tobytes()
+    if raw.startswith(_PNG_SIGNATURE):
+        problem = _png_problem(raw)
+        if problem:
+            raise MeasureError(f"{path}: not a readable image ({problem})")
+    elif raw.startswith(b"\xff\xd8") and b"\xff\xd9" not in raw[2:]:
+        raise MeasureError(f"{path}: not a readable image (a truncated JPEG file: no end-of-image marker)")
+
+
+def _png_problem(raw: bytes) -> str | None:
+    """What is wrong with a PNG whose chunks do not hold together (truncated, corrupt), or None."""
+    import zlib
+
+    offset, first = len(_PNG_SIGNATURE), True
+    while True:
+        if offset + 12 > len(raw):
+            return "a truncated PNG file: it ends before its IEND chunk"
+        length = int.from_bytes(raw[offset : offset + 4], "big")
+        kind = raw[offset + 4 : offset + 8]
+        end = offset + 12 + length
+        if end > len(raw):
+            return "a truncated PNG file: it ends inside a chunk"
+        if (first and kind != b"IHDR") or not kind.isalpha():
+            return "a corrupt PNG file: a chunk header is damaged"
+        crc = int.from_bytes(raw[end - 4 : end], "big")
+        if zlib.crc32(raw[offset + 4 : end - 4]) != crc:
+            return f"a corrupt PNG file: its {kind.decode('ascii')} chunk fails its CRC check"
+        if kind == b"IEND":
+            return None
+        offset, first = end, False
+
+
+def check_min_r2(min_r2, source: str = "image") -> float:
+    """``min_r2`` (``--min-r2``) as a float from 0 to 1; nan, text or a value outside is a MeasureError.
+
+    A fit whose R² is below it gets a warning; nan compares false with everything and would
+    silently switch the warnings off.
+    """
+    if isinstance(min_r2, bool) or not isinstance(min_r2, (int, float)) or not 0.0 <= min_r2 <= 1.0:
+        raise MeasureError(f"{source}: min_r2 (--min-r2) must be a number from 0 to 1, got {min_r2!r}")
+    return float(min_r2)
 
 
 def _check_size(image: np.ndarray, source: str) -> None:

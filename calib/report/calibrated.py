@@ -26,11 +26,14 @@ def _value_of(target):
     return target.get("value") if isinstance(target, Mapping) else target
 
 
-def calibrated_section(study: StudyFiles, info: StudyInfo, resolved: dict, materials: list[dict]) -> dict:
+def calibrated_section(study: StudyFiles, info: StudyInfo, resolved: dict, materials: list[dict],
+                       state_line: str = "") -> dict:
     """Section 8: the calibrated parameters (YADE snippet, EDEM names) and provenance.
 
     ``resolved`` is the validation runs' full rig parameters, ``materials`` the study's
     material(s) as dicts (for the names EDEM shows and parameters the runs do not echo).
+    ``state_line`` says why ``calibrated.json`` is not the current result (empty if it is):
+    it heads the section (``stale``) and notes its headline table.
     """
     doc = study.calibrated
     runs = list(study.runs)
@@ -52,7 +55,8 @@ def calibrated_section(study: StudyFiles, info: StudyInfo, resolved: dict, mater
                             caption="Runs per stage") if runs else None,
     }
     if doc is None:
-        return {**base, "done": False, "pending": "Pending: no calibrated.json yet (the campaign has not finished).",
+        return {**base, "done": False, "stale": "",
+                "pending": "Pending: no calibrated.json yet (the campaign has not finished).",
                 "headline": None, "params": None, "snippet": "", "provenance": None, "hashes": None}
     params = dict(doc.get("params") or {})
     full = material_params(materials[0]) if materials else {}
@@ -66,11 +70,13 @@ def calibrated_section(study: StudyFiles, info: StudyInfo, resolved: dict, mater
     hashes = provenance.pop("input_hashes", None) or {}
     achieved = doc.get("achieved_stats") if isinstance(doc.get("achieved_stats"), Mapping) else {}
     return {
-        **base, "done": True, "pending": "",
+        **base, "done": True, "pending": "", "stale": state_line,
         "headline": table(["Target", "Achieved (mean)", "sd", "CV", "Relative error", "Solution"],
                           [[cell(_value_of(doc.get("target"))), cell(doc.get("achieved")), cell(achieved.get("sd")),
                             percent(achieved.get("cv_percent")), percent(doc.get("relative_error_percent")),
-                            cell(achieved.get("solution"))]], numeric_from=0),
+                            cell(achieved.get("solution"))]], numeric_from=0,
+                          caption="calibrated.json: not the current result" if state_line else "",
+                          note=state_line),
         "params": table(["Parameter", "Value", "Unit", "", "EDEM name"],
                         parameter_rows(full, fitted & set(params), set(params) - fitted, material, wall),
                         caption="Calibrated parameter table (every parameter of the validation runs but the unused materials of a mixture)"),

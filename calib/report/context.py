@@ -13,6 +13,11 @@ A section has ``number``, ``id`` (its template ``reports/sections/<id>.html.j2``
 :mod:`calib.report.stages`. Missing optional values print as "–"; a stage without results is
 "pending". ``study.json`` is read as the campaign writes it (``study``, ``material.file``,
 ``rig``, ``fixed``, ``target``, ``factors`` and the stages' options).
+
+``result_state`` is ``calibrated.json``'s state against the folder's ``study.json`` and
+stage decisions (:func:`calib.campaign.result.calibrated_state`: ``current``, ``stale`` or
+``unknown`` provenance, with the reason; None without a result). A result that is not
+current is never presented as the current one: the headline and section 8 say so first.
 """
 
 from __future__ import annotations
@@ -23,6 +28,9 @@ from dataclasses import asdict
 from pathlib import Path
 
 from calib import __version__
+from calib.campaign.layout import StudyLayout
+from calib.campaign.result import CURRENT, calibrated_state
+from calib.campaign.study_file import study_from_mapping
 from calib.errors import CalibError
 from calib.report.calibrated import calibrated_section
 from calib.report.discrepancy import discrepancy_section
@@ -361,10 +369,56 @@ def _sequential_run(study: StudyFiles) -> str | None:
     return (ids[1:] or ids or [None])[0]
 
 
+def _section_status(section: dict, state: dict | None) -> str:
+    """A section's word in the contents: results, pending, or the calibrated result's state."""
+    if not section["done"]:
+        return "pending"
+    if section["id"] == "calibrated" and state is not None and state["state"] != CURRENT:
+        return "stale" if state["state"] == "stale" else "unknown provenance"
+    return "results"
+
+
+def result_state(study: StudyFiles) -> dict | None:
+    """``calibrated.json``'s state against the folder's study and decisions (None without one)."""
+    if study.calibrated is None:
+        return None
+    try:
+        current = study_from_mapping(study.study, Path("/"), source=str(study.root / "study.json"),
+                                     input_hashes=(study.study.get("resolved") or {}).get("input_hashes"))
+    except CalibError:
+        current = None  # a study.json this calib cannot load: only the decisions can be checked
+    return calibrated_state(StudyLayout(study.root), current, study.calibrated)
+
+
+def _state_line(state: dict | None) -> str:
+    """The warning a result that is not current carries ("" for a current one)."""
+    if state is None or state["state"] == CURRENT:
+        return ""
+    label = "Stale result" if state["state"] == "stale" else "Result of unknown provenance"
+    return f"{label}, not the current result of this study: {state['reason']}."
+
+
+def _headline(info: StudyInfo, calibrated: Mapping, state: dict | None) -> dict:
+    """The front page's result table; a result that is not current says so in its first row."""
+    warning = _state_line(state)
+    stale = state is not None and state["state"] != CURRENT
+    suffix = f" ({state['state']}: not the current result)" if stale and state["state"] == "stale" else ""
+    return table(["Quantity", "Value"], [
+        *([["result", warning]] if warning else []),
+        [f"target {info.response}", cell(info.target)],
+        [f"achieved {info.response} (validation mean){suffix}", cell(calibrated.get("achieved"))],
+        *_achieved_interval(calibrated),
+        [f"relative error{suffix}", percent(calibrated.get("relative_error_percent"))],
+        *[[str(k) + ("" if k in info.fitted or not info.fitted else " (held)"), cell(v)]
+          for k, v in sorted((calibrated.get("params") or {}).items(), key=lambda kv: kv[0] not in info.fitted)]],
+        note=warning)
+
+
 def build_context(study: StudyFiles, figures: FigureWriter | None = None) -> dict:
     """The whole report as a plain dict (figures drawn only if ``figures`` has a directory)."""
     figures = figures or FigureWriter(None)
     info = _info(study)
+    state = result_state(study)
     sequential = is_sequential(study)
     chosen_run = _sequential_run(study) if sequential else _chosen_run(study)
     resolved = _resolved_params(study, chosen_run)
@@ -373,7 +427,7 @@ def build_context(study: StudyFiles, figures: FigureWriter | None = None) -> dic
             material_section(study, figures, info, resolved),
             measurement_section(study, figures, info),
             sequential_section(study, figures, info, 3),
-            calibrated_section(study, info, resolved, _materials(study)),
+            calibrated_section(study, info, resolved, _materials(study), state_line=_state_line(state)),
             extras_section(study, figures),
         ]
         for i, section in enumerate(sections, start=1):
@@ -388,7 +442,7 @@ def build_context(study: StudyFiles, figures: FigureWriter | None = None) -> dic
             rsm_section(study, figures, info),
             optimize_section(study, figures, info),
             validation_section(study, figures, info, comparison),
-            calibrated_section(study, info, resolved, _materials(study)),
+            calibrated_section(study, info, resolved, _materials(study), state_line=_state_line(state)),
             extras_section(study, figures),
         ]
     discrepancy = discrepancy_section(study, figures, len(sections) + 1)  # only when discrepancy.json exists
@@ -401,14 +455,9 @@ def build_context(study: StudyFiles, figures: FigureWriter | None = None) -> dic
         "title": f"Calibration report: {meta['name']}",
         "study": {**meta, "directory": str(study.root), "calib_version": __version__,
                   "generated": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")},
-        "status": table(["Section", "Status"], [[f"{s['number']}. {s['title']}", "results" if s["done"] else "pending"]
+        "status": table(["Section", "Status"], [[f"{s['number']}. {s['title']}", _section_status(s, state)]
                                                  for s in sections], numeric_from=2),
-        "headline": table(["Quantity", "Value"], [
-            [f"target {info.response}", cell(info.target)],
-            [f"achieved {info.response} (validation mean)", cell(calibrated.get("achieved"))],
-            *_achieved_interval(calibrated),
-            ["relative error", percent(calibrated.get("relative_error_percent"))],
-            *[[str(k) + ("" if k in info.fitted or not info.fitted else " (held)"), cell(v)]
-              for k, v in sorted((calibrated.get("params") or {}).items(), key=lambda kv: kv[0] not in info.fitted)]]),
+        "result_state": state,
+        "headline": _headline(info, calibrated, state),
         "sections": sections,
     }

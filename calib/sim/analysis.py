@@ -119,6 +119,28 @@ def roll_figures(run: RunResult) -> dict[str, Any]:
     }
 
 
+#: The scalar figures each rig's analysis reports, by rig: what a study's ``[target] response``
+#: may name; keep it in step with the ``*_figures`` functions of this module.
+RESPONSES: dict[str, tuple[str, ...]] = {
+    "cylinder_lift": ("repose_angle_deg", "repose_angle_flank_sd_deg", "profile_angle_deg", "left_angle_deg",
+                      "right_angle_deg", "left_r2", "right_r2", "pile_height_m", "fill_top_m",
+                      "fill_rod_tilt_median_deg", "particles_lost"),
+    "funnel": ("repose_angle_deg", "silhouette_angle_deg", "pile_height_m", "discharged_mass_fraction",
+               "outlet_to_particle_size", "particles_lost"),
+    "drum": ("dynamic_angle_deg", "repose_angle_deg", "repose_angle_sd_deg", "revolution_sd_deg",
+             "snapshots_measured", "froude_number", "froude_number_check", "fill_level_measured", "particles_lost"),
+    "drop": ("restitution_pw_measured", "restitution_pp_measured", "restitution_pw_error", "restitution_pp_error",
+             "contact_steps"),
+    "slide": ("onset_slope_pw_deg", "onset_slope_pp_deg", "friction_angle_pw_deg", "friction_angle_pp_deg",
+              "onset_error_pw", "onset_error_pp"),
+    "roll": ("rolling_deceleration_m_s2", "rolling_deceleration_predicted_m_s2", "rolled_distance_m"),
+    "bending": ("bending_stiffness_measured_n_m2", "bending_stiffness_theory_n_m2", "bending_stiffness_beam_n_m2",
+                "bending_stiffness_error", "tip_deflection_m", "tip_deflection_theory_m", "tip_deflection_error",
+                "deflection_profile_rms_error_m", "shear_deflection_share", "bond_normal_stress_max_pa",
+                "clamp_bond_stress_theory_pa", "bonds_broken", "bonds_total"),
+}
+
+
 _FIGURES = {
     "cylinder_lift": cylinder_lift_figures,
     "drop": drop_figures,

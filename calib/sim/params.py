@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import math
+import numbers
 from typing import Any
 
 from calib.errors import ParamError
@@ -42,10 +44,23 @@ def resolve_params(
             raise ParamError(f"{material.path or material.name}: a mixture of materials; rig {rig!r} takes a single material")
         params.update({k: v for k, v in given.items() if k in specs})
     params.update(fidelity_params(rig, fidelity))
+    if overrides is not None and not isinstance(overrides, dict):
+        raise ParamError(f"overrides must be a table of parameter values, got {overrides!r}")
     for key, value in (overrides or {}).items():
         if key not in specs:
             raise ParamError(f"--set: unknown parameter {key!r} for rig {rig!r}")
         params[key] = value
     if seed is not None:
-        params["seed"] = int(seed)
+        params["seed"] = _whole_seed(seed)
     return validate_params(rig, params)
+
+
+def _whole_seed(seed: Any) -> Any:
+    """``seed`` as an int when it is a whole number (else as given, for the seed spec to refuse)."""
+    if isinstance(seed, bool):
+        return seed
+    if isinstance(seed, numbers.Integral):  # numpy integers too
+        return int(seed)
+    if isinstance(seed, numbers.Real) and math.isfinite(seed) and float(seed).is_integer():
+        return int(seed)
+    return seed

@@ -7,6 +7,7 @@ checks it here, before YADE starts. The rig script checks the key set again.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -16,13 +17,28 @@ from typing import Any
 
 from calib.errors import ParamError
 
-__all__ = ["ParamSpec", "rig_specs", "rig_description", "scripts_dir", "validate_params", "known_rigs"]
+__all__ = [
+    "ParamSpec", "rig_specs", "group_specs", "rig_description", "scripts_dir", "validate_params", "known_rigs",
+    "CONTROLLER_MAX",
+]
+
+#: Upper bounds the controller puts on parameters whose declaration has none (or a larger one):
+#: name -> (maximum, why). A run of 10 000 000 particles grew to 570 MB before its time limit;
+#: the largest rig in use fills some thousands. The rig scripts do not know these caps; they are
+#: checked here, before YADE starts, like a declared ``max``.
+CONTROLLER_MAX: dict[str, tuple[float, str]] = {
+    "particle_count": (100_000, "calib's cap on the particles of one run: more would need gigabytes and days"),
+    "pour_batch_count": (100_000, "calib's cap on the particles of one run"),
+}
 
 
 def scripts_dir() -> Path:
     """Folder of the YADE rig scripts (``$CALIB_YADE_SCRIPTS`` or the repository's)."""
     env = os.environ.get("CALIB_YADE_SCRIPTS")
-    return Path(env) if env else Path(__file__).resolve().parents[2] / "yade_scripts"
+    return Path(env) if env else _REPO_SCRIPTS
+
+
+_REPO_SCRIPTS = Path(__file__).resolve().parents[2] / "yade_scripts"
 
 
 @dataclass(frozen=True)
@@ -36,6 +52,7 @@ class ParamSpec:
     max: float | None = None
     exclusive_min: bool = False
     choices: tuple[str, ...] | None = None
+    max_note: str = ""
 
     def check(self, value: Any) -> str | None:
         """The problem with ``value`` in one phrase, or None when it is valid."""
@@ -52,20 +69,28 @@ class ParamSpec:
         for v in items:
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 return f"expected a number, got {v!r}"
-            if isinstance(d, int) and not isinstance(d, bool) and not float(v).is_integer():
-                return f"expected a whole number, got {v!r}"
-            if not math.isfinite(v):
+            if isinstance(v, float) and not math.isfinite(v):  # (an int is finite, however long)
                 return f"expected a finite number, got {v!r}"
+            if isinstance(d, int) and not isinstance(d, bool) and isinstance(v, float) and not v.is_integer():
+                return f"expected a whole number, got {v!r}"
             if self.min is not None and (v < self.min or (self.exclusive_min and v == self.min)):
                 op = ">" if self.exclusive_min else ">="
                 return f"{v!r} is out of range (must be {op} {self.min:g})"
             if self.max is not None and v > self.max:
-                return f"{v!r} is out of range (must be <= {self.max:g})"
+                note = f": {self.max_note}" if self.max_note else ""
+                return f"{v!r} is out of range (must be <= {self.max:g}{note})"
         return None
 
 
 def _load(path: Path) -> dict:
-    with path.open() as fh:
+    """The parsed declaration file (cached while the file is unchanged; do not modify it)."""
+    st = path.stat()
+    return _parsed(str(path), st.st_mtime_ns, st.st_size)
+
+
+@functools.lru_cache(maxsize=64)
+def _parsed(path: str, mtime_ns: int, size: int) -> dict:
+    with open(path) as fh:
         return json.load(fh)
 
 
@@ -80,22 +105,47 @@ def rig_specs(rig: str) -> dict[str, ParamSpec]:
     if not path.exists():
         raise ParamError(f"unknown rig {rig!r} (known: {', '.join(known_rigs())})")
     decl = _load(path)
+    files = [path, *(folder / f"_{group}.json" for group in decl.get("include", []))]
+    stamp = tuple((str(f), st.st_mtime_ns, st.st_size) for f in files for st in (f.stat(),))
+    return dict(_built_specs(stamp))
+
+
+@functools.lru_cache(maxsize=64)
+def _built_specs(stamp: tuple[tuple[str, int, int], ...]) -> dict[str, ParamSpec]:
+    """The specs of a rig's declaration and its groups (``stamp``: each file with its mtime and size)."""
+    rig_file, *groups = (Path(name) for name, _, _ in stamp)
     raw: dict[str, dict] = {}
-    for group in decl.get("include", []):
-        raw.update(_load(folder / f"_{group}.json")["params"])
-    raw.update(decl["params"])
-    return {
-        name: ParamSpec(
-            name=name,
-            default=s["default"],
-            doc=s.get("doc", ""),
-            min=s.get("min"),
-            max=s.get("max"),
-            exclusive_min=bool(s.get("exclusive_min", False)),
-            choices=tuple(s["choices"]) if "choices" in s else None,
-        )
-        for name, s in raw.items()
-    }
+    for group in groups:
+        raw.update(_load(group)["params"])
+    raw.update(_load(rig_file)["params"])
+    return {name: _spec(name, s) for name, s in raw.items()}
+
+
+def group_specs(group: str) -> dict[str, ParamSpec]:
+    """The parameters of one included group (``yade_scripts/defaults/_<group>.json``), by name."""
+    path = scripts_dir() / "defaults" / f"_{group}.json"
+    if not path.exists():
+        raise ParamError(f"unknown parameter group {group!r}")
+    return {name: _spec(name, s) for name, s in _load(path)["params"].items()}
+
+
+def _spec(name: str, s: dict) -> ParamSpec:
+    """One declared parameter, with the controller's cap (:data:`CONTROLLER_MAX`) if it is lower."""
+    maximum, note, doc = s.get("max"), "", s.get("doc", "")
+    cap = CONTROLLER_MAX.get(name)
+    if cap is not None and (maximum is None or cap[0] < maximum):
+        maximum, note = cap
+        doc = f"{doc} (at most {maximum:g}: {note})" if doc else f"at most {maximum:g}: {note}"
+    return ParamSpec(
+        name=name,
+        default=s["default"],
+        doc=doc,
+        min=s.get("min"),
+        max=maximum,
+        exclusive_min=bool(s.get("exclusive_min", False)),
+        choices=tuple(s["choices"]) if "choices" in s else None,
+        max_note=note,
+    )
 
 
 def rig_description(rig: str) -> str:
@@ -122,6 +172,8 @@ def validate_params(rig: str, params: dict[str, Any], source: str = "parameters"
         value = params[key]
         if isinstance(spec.default, int) and not isinstance(spec.default, bool):
             value = int(value)
+        elif isinstance(value, list):  # the caller's own list (a default is shared by the cached specs)
+            value = list(value)
         out[key] = value
     _check_cross_fields(out, source)
     return out
