@@ -36,14 +36,17 @@ ROOT = Path(__file__).resolve().parents[1]
 #: Liu et al. (2025), conclusion (4): the calibrated straw-straw contact
 LIU2025_POINT = {"restitution_pp": 0.29, "static_friction_pp": 0.22, "rolling_friction_pp": 0.01}
 
-#: the hypotheses of issue 21 (the as-shipped fill is a loose column at random 3-D orientations
-#: settled with numerical damping 0.4)
+#: the hypotheses tried for the rice-straw pile (docs/repeatability.md); "as_shipped" is the rig's
+#: default fill: a loose column at random 3-D orientations settled with numerical damping 0.4
 VARIANTS: dict[str, dict[str, Any]] = {
-    "column": {"fill_method": "column"},
+    "as_shipped": {},
     "poured": {"fill_method": "pour"},
-    "poured_full": {"fill_method": "pour", "fill_to": "rim"},
-    "poured_full_overlap": {"fill_method": "pour", "fill_to": "rim", "rod_sphere_spacing": 1.0},
-    "column_damped_flat": {"fill_method": "column", "fill_orientation": "flat"},
+    "poured_in_10s": {"fill_method": "pour", "pour_batch_count": 10},
+    "flat_layers": {"fill_orientation": "flat"},
+    "rods_260": {"particle_count": 260},
+    "overlapping_rods": {"rod_sphere_spacing": 1.0},
+    "sizes_15pct": {"size_ratio_min": 0.85, "size_ratio_max": 1.15},
+    "read_at_rest": {"settle_ke_ratio": 1e-6, "settle_window_s": 0.2},
 }
 
 
@@ -91,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.list:
         for name, keys in VARIANTS.items():
-            print(f"{name}: " + ", ".join(f"{k}={v}" for k, v in keys.items()))
+            print(f"{name}: " + (", ".join(f"{k}={v}" for k, v in keys.items()) or "(the rig's defaults)"))
         return 0
     variants: dict[str, dict[str, Any]] = {}
     for name in filter(None, (v.strip() for v in args.variants.split(","))):
