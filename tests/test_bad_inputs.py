@@ -309,3 +309,39 @@ def test_whole_number_factor_with_a_fractional_midpoint(tmp_path, capfd):
                       ("[factors]\n", "[factors]\nparticle_count = [100, 201]\n"))
     line = one_error(capfd, main(["run", str(path), "--out", str(tmp_path / "out")]))
     assert "[factors] particle_count: hold 150.5 (the midpoint of low and high" in line, line
+
+
+# --- --dummies where nothing uses them ---
+
+_EXAMPLE_BBD = Path(__file__).resolve().parents[1] / "data" / "examples" / "seed000_bbd"
+
+
+@pytest.mark.parametrize("kind", ["bbd", "ccd", "factorial"])
+def test_design_dummies_only_with_plackett_burman(kind, tmp_path, capfd):
+    """`calib design <not pb> --dummies 2`: refused in one line (it was ignored), nothing written."""
+    out = tmp_path / "design.csv"
+    code = main(["design", kind, "--factors", str(_EXAMPLE_BBD / "FACTORS.csv"), "-o", str(out), "--dummies", "2"])
+    line = one_error(capfd, code, expected_code=code or 1)
+    assert code != 0 and "--dummies 2" in line and "Plackett-Burman" in line, line
+    assert not out.exists()
+
+
+def test_design_negative_dummies(tmp_path, capfd):
+    """`calib design pb --dummies -1`: refused in one line."""
+    out = tmp_path / "design.csv"
+    code = main(["design", "pb", "--factors", str(_EXAMPLE_BBD / "FACTORS.csv"), "-o", str(out), "--dummies", "-1"])
+    line = one_error(capfd, code, expected_code=code or 1)
+    assert code != 0 and "--dummies -1" in line and "0 or more" in line, line
+    assert not out.exists()
+
+
+def test_fit_dummies_without_a_screening_analysis(tmp_path, capfd):
+    """`calib fit` of a Box-Behnken table with --dummies: refused in one line (it was ignored), no JSON."""
+    out = tmp_path / "fit.json"
+    code = main(["fit", str(_EXAMPLE_BBD / "DATA.csv"), "--factors", str(_EXAMPLE_BBD / "FACTORS.csv"),
+                 "--response", "repose_angle_deg", "--dummies", "restitution", "--json", str(out)])
+    out_text, err = capfd.readouterr()
+    assert code != 0 and "Traceback" not in out_text + err
+    lines = [x for x in err.splitlines() if x.startswith("Error:")]
+    assert len(lines) == 1 and "--dummies restitution" in lines[0] and "screening" in lines[0], err
+    assert not out.exists()

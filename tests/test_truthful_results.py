@@ -34,8 +34,11 @@ def _cli(capsys, *argv) -> tuple[int, str, str]:
 
 
 def _tree(folder: Path) -> dict[str, bytes]:
-    """Every file under ``folder`` (relative path -> bytes)."""
-    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+    """Every file under ``folder`` (relative path -> bytes), but SQLite's -wal and -shm side files:
+    any reader of a WAL database may create them (and whether they are left depends on when the
+    last connection closed), and they hold no change of the index's content."""
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file() and not p.name.endswith(("-wal", "-shm"))}
 
 
 def _executions(out: Path) -> dict[str, str]:

@@ -163,6 +163,9 @@ def _coded_design(args, factors):
     from calib.errors import DesignError
 
     k = len(factors)
+    if args.kind != "pb" and args.dummies != "0":
+        raise DesignError(f"--dummies {args.dummies}: dummy columns belong to Plackett-Burman designs (pb), "
+                          f"not {args.kind}; leave --dummies out")
     if args.kind == "pb":
         n_runs = args.runs or 12
         spare = doe.plackett_burman_dummies(k, n_runs)
@@ -175,6 +178,8 @@ def _coded_design(args, factors):
                 raise DesignError(
                     f"--dummies must be a number or 'all', not {args.dummies!r}"
                 ) from None
+            if dummies < 0:
+                raise DesignError(f"--dummies {dummies}: must be 0 or more (or 'all')")
         if dummies > spare:
             raise DesignError(
                 f"a {n_runs}-run design with {k} factors has room for {spare} dummies, not {dummies}"

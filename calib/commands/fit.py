@@ -135,6 +135,9 @@ def run(args: argparse.Namespace) -> int:
     result = fit
     if args.model == "linear" and not args.reduce and _is_two_level(fit):
         result = analyze_screening(frame, factors, args.response, dummies=dummies, source=source)
+    elif dummies:
+        raise InputError(f"--dummies {args.dummies}: dummy columns are pooled only by a screening analysis "
+                         "(a linear model, not reduced, on a two-level design); leave --dummies out")
     print(result.summary())
     if args.json is not None:
         data = result.to_dict()
