@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 from calib.campaign.layout import SEQUENTIAL_STAGE, STAGES
 from calib.errors import StudyError
+from calib.values import is_finite_number as _finite
 
 __all__ = [
     "AscentOptions",
@@ -39,15 +39,6 @@ STUDY_SCHEMA_VERSION = 1
 def _need(ok: bool, where: str, problem: str) -> None:
     if not ok:
         raise StudyError(f"{where}: {problem}")
-
-
-def _finite(value: Any) -> bool:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return False
-    try:
-        return math.isfinite(float(value))
-    except OverflowError:  # an int too long for a float
-        return False
 
 
 def _whole(value: Any, low: int, high: int) -> bool:

@@ -19,6 +19,7 @@ from typing import Any
 from calib.campaign import study as s
 from calib.errors import CalibError, StudyError
 from calib.sim.engine import file_sha256
+from calib.values import short_repr as _show
 
 __all__ = ["load_study", "study_from_mapping"]
 
@@ -41,12 +42,6 @@ _KEYS = {
     "target": {"response": str, "value": float, "sd": float, "photos": list, "px_per_mm": float, "source": str},
     "factor": {"low": float, "high": float, "hold": float, "label": str},
 }
-
-
-def _show(value: Any, limit: int = 60) -> str:
-    """``repr(value)`` on one line, cut to about ``limit`` characters."""
-    text = " ".join(repr(value).split())
-    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 _KIND_NAMES = {float: "a number", int: "a whole number", str: "text", list: "a list", bool: "true or false"}

@@ -52,7 +52,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import tomllib
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
@@ -62,27 +61,14 @@ from typing import Any
 from calib.discrepancy.effects import EFFECTS
 from calib.discrepancy.model import TIED_PAIRS, DiscrepancyError
 from calib.sim.schema import rig_specs
+from calib.values import is_finite_number as _finite
+from calib.values import short_repr as _show
 
 __all__ = ["CASE_SCHEMA_VERSION", "BaseFactor", "Case", "DiscrepancyOptions", "ModelSpec", "check_standin_names",
            "load_case"]
 
 CASE_SCHEMA_VERSION = 1
 BACKENDS = ("yade", "standin")
-
-
-def _finite(value: Any) -> bool:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return False
-    try:
-        return math.isfinite(float(value))
-    except OverflowError:  # an int too long for a float
-        return False
-
-
-def _show(value: Any, limit: int = 60) -> str:
-    """``repr(value)`` on one line, cut to about ``limit`` characters."""
-    text = " ".join(repr(value).split())
-    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _whole(value: Any, low: int, high: int) -> bool:

@@ -23,13 +23,14 @@ file, the table and the field.
 
 from __future__ import annotations
 
-import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from calib.errors import CalibError, MaterialError
+from calib.values import is_finite_number as _is_number
+from calib.values import short_repr as _show
 
 __all__ = ["Material", "load_material", "CONTACT_KEYS"]
 
@@ -146,22 +147,6 @@ _RADIUS_FIELD = {"sphere": ("radius_m", 1.0), "rod": ("diameter_m", 2.0), "clust
 #: Pair coefficients of a mixture's [[pair]] tables: (lowest, whether the lowest is excluded, highest).
 _PAIR_RANGES = {"restitution": (0.0, True, 1.0), "static_friction": (0.0, False, None), "rolling_friction": (0.0, False, None)}
 _MIXTURE_KEYS = ("name", "description", "source", "components", "mass_fractions")
-
-
-def _show(value: Any, limit: int = 60) -> str:
-    """``repr(value)`` on one line, cut to about ``limit`` characters."""
-    text = " ".join(repr(value).split())
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
-def _is_number(value: Any) -> bool:
-    """A finite int or float, not a bool (TOML's ``true`` is not 1)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return False
-    try:
-        return math.isfinite(float(value))
-    except OverflowError:  # an int too long for a float
-        return False
 
 
 def _number(value: Any, where: str, table: str, key: str) -> float:
