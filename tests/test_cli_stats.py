@@ -295,8 +295,8 @@ def test_design_errors(tmp_path, capsys):
 
 
 def test_readme_shows_the_output_the_command_prints(capsys):
-    """The README's worked example pastes the ANOVA that calib fit really prints."""
-    readme = (ROOT / "README.md").read_text()
+    """The guide's worked example pastes the ANOVA that calib fit really prints."""
+    readme = (ROOT / "docs" / "guide.md").read_text()
     section = readme.split("## Designs and response surfaces", 1)[1].split("\n## ", 1)[0]
     code, out, _ = calib(
         capsys,
