@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import calib.discrepancy as discrepancy
@@ -18,6 +20,9 @@ from calib.discrepancy.model import (
 )
 from calib.discrepancy.standin import StandinModel
 from calib.errors import CalibError
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "yade_scripts"))
+import particles  # noqa: E402  (the rig's rod template: standard library and numpy only)
 
 DEFAULTS = Path(__file__).resolve().parents[1] / "yade_scripts" / "defaults"
 # keys the YADE side adds for the cohesion effect (DMT adhesion); not in _contact.json before it does
@@ -69,13 +74,32 @@ def test_cohesion_is_proportional_to_moisture():
 
 
 def test_elongation_makes_rods_of_the_sphere_radius():
-    """Elongation: rod length = aspect ratio x sphere diameter, touching spheres; aspect 1 is a sphere."""
+    """Elongation: rod length = aspect ratio x sphere diameter; at aspect 3 the three spheres touch
+    (spacing 2 radii); aspect 1 is a sphere."""
     elongation = EFFECTS["particle_elongation"]
     rod = elongation.rig_overrides({"aspect_ratio": 3.0, "sphere_radius_m": 0.001}, LIFT)
     assert rod["shape"] == "rod" and rod["rod_lengths_m"] == [pytest.approx(0.006)] and rod["rod_sphere_spacing"] == 2.0
     assert elongation.rig_overrides({"aspect_ratio": 1.0}, LIFT) == {"shape": "sphere"}
     with pytest.raises(DiscrepancyError, match="sphere_radius_m"):
         elongation.rig_overrides({"aspect_ratio": 2.0}, LIFT)
+
+
+def test_elongation_rod_changes_continuously_with_the_aspect_ratio():
+    """The rig's rod template (yade_scripts/particles.py) builds the candidate's rod with three spheres
+    at every aspect ratio of its range, their centres moving continuously with it, the rod's tips
+    at +-aspect * r; rods whose sphere count followed the length jumped from 2 to 3 spheres at 2.5."""
+    elongation = EFFECTS["particle_elongation"]
+    (parameter,) = elongation.parameters
+    radius = 0.002
+    previous = None
+    for aspect in np.linspace(1.05, parameter.high, 80):
+        rod = elongation.rig_overrides({"aspect_ratio": aspect, "sphere_radius_m": radius}, LIFT)
+        pos, radii = particles.rod_template(rod["rod_lengths_m"][0], radius, rod["rod_sphere_spacing"])
+        assert len(radii) == 3, aspect
+        assert pos[:, 0].max() + radius == pytest.approx(aspect * radius)
+        if previous is not None:
+            assert np.abs(pos - previous).max() < 0.1 * radius  # a small step in aspect moves the spheres a little
+        previous = pos
 
 
 def test_breakage_acts_only_in_impact_and_crusher():

@@ -1,5 +1,6 @@
-"""An effect none of the library's (calib issue 25, item 5): the workflow rejects the base, says that no
-candidate explains the residual, with the best one's evidence, and does not name the nearest candidate.
+"""An effect none of the library's (docs/discrepancy.md, "When the missing effect is not in the library"): the
+workflow rejects the base, says that no candidate explains the residual, with the best one's evidence, and does
+not name the nearest candidate.
 
 The stand-in's particle density unlike the base's (calib/discrepancy/standin.py: measured particles
 twice as heavy as the base's 228 kg/m3) bends the pile's flank concave and lowers the drum angle the

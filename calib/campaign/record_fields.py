@@ -24,12 +24,12 @@ calib.campaign.record_fields.SchemaVersionError: summary.json was written by sch
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 from calib.errors import InputError
 
-__all__ = ["RecordError", "SchemaVersionError", "check_version", "document", "integer", "mapping", "number",
-           "objects", "optional", "strings", "text"]
+__all__ = ["DocumentRecord", "RecordError", "SchemaVersionError", "check_version", "document", "integer", "mapping",
+           "number", "objects", "optional", "strings", "text"]
 
 _MISSING = object()
 
@@ -69,6 +69,27 @@ def check_version(data: Mapping[str, Any], path: object, current: int) -> int:
     if found != current or isinstance(found, bool):
         raise SchemaVersionError(path, found, current)
     return current
+
+
+class DocumentRecord:
+    """A record that keeps its whole JSON document (``document``) beside the fields it checks.
+
+    A subclass sets ``SCHEMA_VERSION``; :meth:`checked` gives the document of a file of that
+    version (or raises), :meth:`to_json` writes it back with its version.
+    """
+
+    SCHEMA_VERSION: ClassVar[int]
+    document: Mapping[str, Any]
+
+    def to_json(self) -> dict[str, Any]:
+        return {"schema_version": self.SCHEMA_VERSION, **self.document}
+
+    @classmethod
+    def checked(cls, data: Any, path: object) -> Mapping[str, Any]:
+        """``data`` as a JSON object of this record's ``schema_version`` (RecordError if not)."""
+        data = document(data, path)
+        check_version(data, path, cls.SCHEMA_VERSION)
+        return data
 
 
 def _get(data: Mapping[str, Any], key: str, path: object, required: bool) -> Any:

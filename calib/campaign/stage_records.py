@@ -24,10 +24,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 from calib.campaign.layout import DECISION, SEQUENTIAL_STAGE
 from calib.campaign.record_fields import (
+    DocumentRecord,
     RecordError,
     check_version,
     document,
@@ -115,8 +116,10 @@ def _factor_records(data: Mapping[str, Any], path: object) -> tuple[Mapping[str,
 
 
 @dataclass(frozen=True)
-class ScreeningRecord:
+class ScreeningRecord(DocumentRecord):
     """``screening/anova.json`` (:meth:`calib.rsm.ScreeningResult.to_dict`)."""
+
+    SCHEMA_VERSION: ClassVar[int] = FIT_SCHEMA_VERSION
 
     response: str
     factors: tuple[Mapping[str, Any], ...]
@@ -127,13 +130,9 @@ class ScreeningRecord:
     significance_level: float | None
     document: Mapping[str, Any]
 
-    def to_json(self) -> dict[str, Any]:
-        return {"schema_version": FIT_SCHEMA_VERSION, **self.document}
-
     @classmethod
     def from_json(cls, data: Any, path: object) -> ScreeningRecord:
-        data = document(data, path)
-        check_version(data, path, FIT_SCHEMA_VERSION)
+        data = cls.checked(data, path)
         level = data.get("significance_level")
         if level is not None and (isinstance(level, bool) or not isinstance(level, (int, float))):
             raise RecordError(path, "significance_level", "expected a number")
@@ -145,8 +144,10 @@ class ScreeningRecord:
 
 
 @dataclass(frozen=True)
-class FitRecord:
+class FitRecord(DocumentRecord):
     """``rsm/fit.json`` (:meth:`calib.rsm.ResponseSurfaceFit.to_dict` with the design's hash)."""
+
+    SCHEMA_VERSION: ClassVar[int] = FIT_SCHEMA_VERSION
 
     response: str
     model: str | None
@@ -158,13 +159,9 @@ class FitRecord:
     coefficients_actual: Mapping[str, Any]
     document: Mapping[str, Any]
 
-    def to_json(self) -> dict[str, Any]:
-        return {"schema_version": FIT_SCHEMA_VERSION, **self.document}
-
     @classmethod
     def from_json(cls, data: Any, path: object) -> FitRecord:
-        data = document(data, path)
-        check_version(data, path, FIT_SCHEMA_VERSION)
+        data = cls.checked(data, path)
         return cls(response=text(data, "response", path), model=text(data, "model", path, required=False),
                    factors=_factor_records(data, path), anova=objects(data, "anova", path),
                    removed_terms=objects(data, "removed_terms", path), warnings=strings(data, "warnings", path) or (),
@@ -177,8 +174,10 @@ class FitRecord:
 
 
 @dataclass(frozen=True)
-class SequentialRecord:
+class SequentialRecord(DocumentRecord):
     """``sequential/result.json`` (:meth:`calib.sequential.SequentialResult.to_dict`)."""
+
+    SCHEMA_VERSION: ClassVar[int] = SEQUENTIAL_SCHEMA_VERSION
 
     status: str
     message: str
@@ -190,13 +189,9 @@ class SequentialRecord:
     validation: Mapping[str, Any] | None
     document: Mapping[str, Any]
 
-    def to_json(self) -> dict[str, Any]:
-        return {"schema_version": SEQUENTIAL_SCHEMA_VERSION, **self.document}
-
     @classmethod
     def from_json(cls, data: Any, path: object) -> SequentialRecord:
-        data = document(data, path)
-        check_version(data, path, SEQUENTIAL_SCHEMA_VERSION)
+        data = cls.checked(data, path)
         return cls(status=text(data, "status", path), message=text(data, "message", path),
                    n_runs=integer(data, "n_runs", path, required=True),
                    n_validation_runs=integer(data, "n_validation_runs", path),

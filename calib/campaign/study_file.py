@@ -12,7 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any
@@ -80,14 +80,7 @@ def _table(doc: Mapping, name: str, keys: Mapping[str, type] | None) -> dict[str
     table = doc.get(name, {})
     if not isinstance(table, Mapping):
         raise StudyError(f"[{name}]: must be a table")
-    if keys is None:
-        return dict(table)
-    out = {}
-    for key, value in table.items():
-        if key not in keys:
-            raise StudyError(f"[{name}] {key}: unknown key (known: {', '.join(keys)})")
-        out[key] = _typed(value, keys[key], f"[{name}] {key}")
-    return out
+    return dict(table) if keys is None else _keyed(table, keys, lambda key: f"[{name}] {key}")
 
 
 def _options(doc: Mapping, name: str):
@@ -99,13 +92,7 @@ def _options(doc: Mapping, name: str):
     table = doc.get(name, {})
     if not isinstance(table, Mapping):
         raise StudyError(f"[{name}]: must be a table")
-    values = {}
-    for key, value in table.items():
-        if key not in keys:
-            raise StudyError(f"[{name}] {key}: unknown key (known: {', '.join(keys)})")
-        kind = keys[key]
-        values[key] = value if isinstance(kind, tuple) else _typed(value, kind, f"[{name}] {key}")
-    return cls(**values)
+    return cls(**_keyed(table, keys, lambda key: f"[{name}] {key}"))
 
 
 def _path(text: str, base: Path, where: str = "path") -> Path:
@@ -116,13 +103,17 @@ def _path(text: str, base: Path, where: str = "path") -> Path:
         raise StudyError(f"{where}: {_show(text)} is not a usable path ({exc})") from None
 
 
-def _keyed(table: Mapping, keys: Mapping[str, type], where: str) -> dict[str, Any]:
-    """A sub-table's values by ``keys`` (unknown keys and wrong types are errors naming ``where``)."""
+def _keyed(table: Mapping, keys: Mapping[str, type | tuple[type, ...]], where: str | Callable[[str], str],
+           ) -> dict[str, Any]:
+    """A table's values by ``keys``: an unknown key or a wrong type is an error naming the key's place,
+    ``where(key)`` or ``f"{where}.{key}"``. A tuple of types (a key of several kinds) is taken as it is."""
+    where_of = where if callable(where) else (lambda key: f"{where}.{key}")
     out = {}
     for key, value in table.items():
         if key not in keys:
-            raise StudyError(f"{where}.{key}: unknown key (known: {', '.join(keys)})")
-        out[key] = _typed(value, keys[key], f"{where}.{key}")
+            raise StudyError(f"{where_of(key)}: unknown key (known: {', '.join(keys)})")
+        kind = keys[key]
+        out[key] = value if isinstance(kind, tuple) else _typed(value, kind, where_of(key))
     return out
 
 
@@ -197,11 +188,7 @@ def _factors(doc: Mapping, rig: str) -> tuple[s.FactorSpec, ...]:
             spec = {"low": spec[0], "high": spec[1]}
         if not isinstance(spec, Mapping):
             raise StudyError(f"{where}: give [low, high] or {{ low = ..., high = ... }}")
-        values = {}
-        for key, value in spec.items():
-            if key not in _KEYS["factor"]:
-                raise StudyError(f"{where}.{key}: unknown key (known: {', '.join(_KEYS['factor'])})")
-            values[key] = _typed(value, _KEYS["factor"][key], f"{where}.{key}")
+        values = _keyed(spec, _KEYS["factor"], where)
         for key in ("low", "high"):
             if key not in values:
                 raise StudyError(f"{where}: missing {key}")

@@ -18,10 +18,10 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 from calib.campaign.layout import SEQUENTIAL_STAGE, STAGES
-from calib.campaign.record_fields import check_version, document, mapping
+from calib.campaign.record_fields import DocumentRecord, mapping
 from calib.campaign.study import STUDY_SCHEMA_VERSION
 
 __all__ = ["StudyRecord", "as_records"]
@@ -45,8 +45,10 @@ def _table(data: Mapping[str, Any], key: str) -> Mapping[str, Any] | None:
 
 
 @dataclass(frozen=True)
-class StudyRecord:
+class StudyRecord(DocumentRecord):
     """The resolved study of a study folder (``study.json``)."""
+
+    SCHEMA_VERSION: ClassVar[int] = STUDY_SCHEMA_VERSION
 
     meta: Mapping[str, Any]
     materials: tuple[Mapping[str, Any], ...]
@@ -70,13 +72,9 @@ class StudyRecord:
         table = _table(self.document, "stages")
         return table.get("method") if table is not None else None
 
-    def to_json(self) -> dict[str, Any]:
-        return {"schema_version": STUDY_SCHEMA_VERSION, **self.document}
-
     @classmethod
     def from_json(cls, data: Any, path: object) -> StudyRecord:
-        data = document(data, path)
-        check_version(data, path, STUDY_SCHEMA_VERSION)
+        data = cls.checked(data, path)
         rig = _table(data, "rig")
         materials = as_records(data.get("materials")) or as_records(data.get("material"))
         factors = tuple({"name": str(f.get("name")), **{k: f.get(k) for k in ("low", "high", "hold", "label")}}

@@ -159,13 +159,23 @@ def _rolling(values, condition):
     return {"rolling_friction_pp": value, "rolling_friction_pw": value}
 
 
+#: spheres in the elongation candidate's rod: a fixed count, spread evenly over the rod's length, so the
+#: shape changes continuously with the aspect ratio (one sphere at 1, three overlapping below 3, three
+#: touching at 3, three parting above it); rods whose count follows the length change in whole spheres,
+#: and a finite-difference Gauss-Newton sees no slope inside such a step (docs/discrepancy.md)
+ELONGATION_ROD_SPHERES = 3
+
+
 def _elongation(values, condition):
     aspect = float(values["aspect_ratio"])
     if aspect <= 1.0:
         return {"shape": "sphere"}
     radius = _first(values, ("sphere_radius_m",), "particle_elongation")
+    # the rod's end spheres touch its ends, so its centres span (aspect - 1) * 2 r; the rig's rod template
+    # places round(span / (spacing * r)) + 1 spheres, i.e. ELONGATION_ROD_SPHERES at this spacing (in radii)
+    spacing_radii = 2.0 * (aspect - 1.0) / (ELONGATION_ROD_SPHERES - 1)
     return {"shape": "rod", "rod_lengths_m": [aspect * 2.0 * radius], "rod_length_mass_fractions": [1.0],
-            "rod_sphere_spacing": 2.0}
+            "rod_sphere_spacing": round(spacing_radii, 12)}
 
 
 def _polydispersity_in_base(rig):
@@ -226,8 +236,9 @@ _LIBRARY = (
     Effect(
         "particle_elongation",
         "elongated particles (straw pieces) interlock; spheres flow more freely, more so when sheared fast",
-        (EffectParameter("aspect_ratio", "1", 1.0, 6.0, 1.0, 3.0,
-                         "rod length over rod diameter (rigid rod of touching spheres)"),),
+        (EffectParameter("aspect_ratio", "1", 1.0, 5.0, 1.0, 3.0,
+                         "rod length over rod diameter (rigid rod of three spheres spread evenly over its "
+                         "length: touching at 3, parted by up to one sphere diameter at 5)"),),
         "the same particle shape at every condition; acts through the flow of each rig",
         _elongation, requires_values=("sphere_radius_m",), covers=("aspect_ratio", "rod_lengths_m", "shape"),
         requires_shape="sphere",

@@ -29,7 +29,7 @@ Cases (truth.json has the numbers):
   38 mm) and the drum at 20, 30, 45 and 60 rpm, twice as long at 30 and 60 rpm and 30 % full
   at 30 rpm (every condition carries every variable; each rig ignores the other's keys, and
   the lifts' ``drum_speed_rpm`` is 0: they do not turn);
-- ``poured`` (an effect outside the candidate library, calib issue 25): the lab pours the
+- ``poured`` (an effect outside the candidate library: docs/discrepancy.md): the lab pours the
   cylinder (``fill_method = "pour"``, batches of 50 falling from ``pour_height_m``), the base
   model settles a loose column (the presets' ``column``), soil aggregates as in ``cohesion``,
   no moisture; lifts poured from 0.10, 0.15, 0.20 and 0.30 m (the base ignores the height) and

@@ -46,18 +46,29 @@ def plan(ctx: RunContext) -> list[RunPoint]:
     return []
 
 
-def _evaluator(ctx: RunContext, outcomes: list[PointOutcome]):
-    """``evaluate(batch)`` for the search; every run's outcome is appended to ``outcomes``."""
-
-    study, response = ctx.study, ctx.study.target.response
+def _point_namer(study, outcomes: list[PointOutcome]):
+    """``next_points(batch)``: the batch's settings as run points named ``seq-NN`` after the runs in
+    ``outcomes``, each with its replicate number at its values."""
     tracker = ReplicateTracker()
 
-    def evaluate(batch: list[dict[str, float]]) -> list[dict[str, float]]:
+    def next_points(batch: list[dict[str, float]]) -> list[RunPoint]:
         points = []
         for settings in batch:
             values = values_with(study, settings)
             points.append(RunPoint(f"seq-{len(outcomes) + len(points) + 1:02d}", values, tracker.next(values)))
-        done = run_points(ctx, STAGE, points, require_all=False)
+        return points
+
+    return next_points
+
+
+def _evaluator(ctx: RunContext, outcomes: list[PointOutcome]):
+    """``evaluate(batch)`` for the search; every run's outcome is appended to ``outcomes``."""
+
+    response = ctx.study.target.response
+    next_points = _point_namer(ctx.study, outcomes)
+
+    def evaluate(batch: list[dict[str, float]]) -> list[dict[str, float]]:
+        done = run_points(ctx, STAGE, next_points(batch), require_all=False)
         outcomes.extend(done)
         return [{response: o.response if o.response is not None else math.nan} for o in done]
 
@@ -72,13 +83,10 @@ def _tests_evaluator(ctx: RunContext, outcomes: list[PointOutcome], others: dict
     """
 
     study = ctx.study
-    tracker = ReplicateTracker()
+    next_points = _point_namer(study, outcomes)
 
     def evaluate(batch: list[dict[str, float]]) -> list[dict[str, float]]:
-        points = []
-        for settings in batch:
-            values = values_with(study, settings)
-            points.append(RunPoint(f"seq-{len(outcomes) + len(points) + 1:02d}", values, tracker.next(values)))
+        points = next_points(batch)
         by_test = run_points_on_tests(ctx, STAGE, points, require_all=False)
         responses: list[dict[str, float]] = [{} for _ in points]
         for i, test in enumerate(study.all_tests):
