@@ -3,9 +3,11 @@
 For users who prefer YADE's own batch tool. Writes, in ``batch/<stage>/``:
 
 - ``table.txt``: one line per run not yet done, columns ``description`` (the point label and
-  run id), ``run_dir`` (quoted: yade-batch evaluates table values) and the factor values (for
-  reading; the rig takes its params from the run's ``params.json``);
-- ``batch_run.py``: a small YADE script that reads its line of the table and runs the rig
+  run id), ``run_dir`` and ``rig_script`` (quoted: yade-batch evaluates table values) and the
+  factor values (for reading; the rig takes its params from the run's ``params.json``); a study
+  of several tests (``[[tests]]``) lists every point once per test, on that test's rig, the
+  further tests' labels ending in the test's name;
+- ``batch_run.py``: a small YADE script that reads its line of the table and runs its rig
   script on ``run_dir/params.json`` and ``run_dir/result.json``;
 
 and each run's ``runs/<run_id>/params.json``. Run it with::
@@ -26,6 +28,7 @@ from pathlib import Path
 
 from calib.campaign.executor import RunContext, point_seed
 from calib.campaign.layout import STAGES, StudyLayout
+from calib.campaign.multi_test import context_for_test, labels_for_test
 from calib.campaign.pipeline import study_dir_for
 from calib.campaign.records import write_text
 from calib.campaign.stages import PIPELINE
@@ -46,14 +49,13 @@ import sys
 
 from yade import utils
 
-utils.readParamsFromTable(run_dir="", noTableOk=False, unknownOk=True)  # creates yade.params.table
+utils.readParamsFromTable(run_dir="", rig_script="", noTableOk=False, unknownOk=True)  # creates yade.params.table
 from yade.params import table  # noqa: E402
 
-RIG_SCRIPT = {script!r}
-run_dir = table.run_dir
-sys.argv = [RIG_SCRIPT, os.path.join(run_dir, "params.json"), os.path.join(run_dir, "result.json")]
-with open(RIG_SCRIPT) as fh:
-    code = compile(fh.read(), RIG_SCRIPT, "exec")
+run_dir, rig_script = table.run_dir, table.rig_script
+sys.argv = [rig_script, os.path.join(run_dir, "params.json"), os.path.join(run_dir, "result.json")]
+with open(rig_script) as fh:
+    code = compile(fh.read(), rig_script, "exec")
 exec(code, dict(globals(), __name__="__main__"))
 '''
 
@@ -66,9 +68,12 @@ def export_batch(study: Study, stage: str, out: str | Path | None = None) -> tup
                          "from the runs before it, so its runs cannot be listed in advance; use 'calib run'")
     if stage not in STAGES:
         raise StudyError(f"unknown stage {stage!r} (stages: {', '.join(STAGES)})")
-    script = scripts_dir() / f"{study.rig.name}.py"
-    if not script.is_file():
-        raise StudyError(f"rig {study.rig.name!r} has no YADE script ({script}): nothing for yade-batch to run")
+    scripts = {}
+    for test in study.all_tests:
+        script = scripts_dir() / f"{test.rig.name}.py"
+        if not script.is_file():
+            raise StudyError(f"rig {test.rig.name!r} has no YADE script ({script}): nothing for yade-batch to run")
+        scripts[test.name] = script
     layout = StudyLayout(study_dir_for(study, out))
     layout.create()
     module = next(m for m in PIPELINE if m.STAGE == stage)
@@ -80,22 +85,27 @@ def export_batch(study: Study, stage: str, out: str | Path | None = None) -> tup
     if not points and stage in ("optimize",):
         raise StudyError("stage optimize runs no simulations")
     names = study.factor_names
-    lines = ["# yade-batch table written by calib export-batch; run_dir values are quoted (yade-batch evaluates them)",
-             " ".join(["description", "run_dir", *names])]
+    lines = ["# yade-batch table written by calib export-batch; run_dir and rig_script values are quoted "
+             "(yade-batch evaluates them)",
+             " ".join(["description", "run_dir", "rig_script", *names])]
     count = 0
-    for point in points:
-        seed = point_seed(study.seed, point.values, point.replicate, 0)
-        params = ctx.params(point.values, seed)
-        rid = run_id(study.rig.name, params)
-        run_dir = layout.run_dir(rid)
-        if finished_result(study.rig.name, params, run_dir) is not None:
-            continue
-        run_dir.mkdir(parents=True, exist_ok=True)
-        write_text(run_dir / "params.json", json.dumps(params, indent=1, sort_keys=True))
-        values = [repr(point.values[n]) for n in names]
-        lines.append(" ".join([f"{point.label}.{rid}", repr(str(run_dir.resolve())), *values]))
-        count += 1
+    for i, test in enumerate(study.all_tests):
+        test_ctx = context_for_test(ctx, test)
+        rig = test_ctx.study.rig.name
+        for point in labels_for_test(points, test, i == 0):
+            seed = point_seed(study.seed, point.values, point.replicate, 0)
+            params = test_ctx.params(point.values, seed)
+            rid = run_id(rig, params)
+            run_dir = layout.run_dir(rid)
+            if finished_result(rig, params, run_dir) is not None:
+                continue
+            run_dir.mkdir(parents=True, exist_ok=True)
+            write_text(run_dir / "params.json", json.dumps(params, indent=1, sort_keys=True))
+            values = [repr(point.values[n]) for n in names]
+            lines.append(" ".join([f"{point.label}.{rid}", repr(str(run_dir.resolve())),
+                                   repr(str(scripts[test.name].resolve())), *values]))
+            count += 1
     folder = layout.batch_dir(stage)
     table = write_text(folder / "table.txt", "\n".join(lines) + "\n")
-    write_text(folder / "batch_run.py", _WRAPPER.format(script=str(script.resolve())))
+    write_text(folder / "batch_run.py", _WRAPPER)
     return table, count
