@@ -42,7 +42,12 @@ PAPERS: dict[str, dict] = {
         "significant": ("static_friction_pp", "rolling_friction_pp", "m2_static_friction_pp"),
         "validated": "40.23 (sd 1.09, 2.64 % error)",  # its validation repeats
     },
-    "leymus_funnel": {"citation": "leymus2025", "significant": (), "validated": "42.04 (2.14 % error)"},
+    "leymus_funnel": {
+        "citation": "leymus2025",
+        # its Plackett-Burman: seed-seed static friction (B), seed-straw static (E) and dynamic (F) friction
+        "significant": ("static_friction_pp", "m2_static_friction_m1", "m2_rolling_friction_m1"),
+        "validated": "42.04 (2.14 % error)",
+    },
     "soil": {
         "citation": "wheat_stubble",
         # Tables 2-3: soil rolling friction, soil-device static friction, soil static friction (and the
@@ -50,7 +55,12 @@ PAPERS: dict[str, dict] = {
         "significant": ("rolling_friction_pp", "static_friction_pw", "static_friction_pp"),
         "validated": "34.12 (3 repeats, 3.1 % error)",
     },
-    "wheat_straw": {"citation": "wheat_stubble", "significant": (), "validated": "(see the paper's Table 7)"},
+    "wheat_straw": {
+        "citation": "wheat_stubble",
+        # Tables 6 and 9: straw static friction (X4), device-straw restitution (X1) and rolling friction (X5)
+        "significant": ("static_friction_pp", "restitution_pw", "rolling_friction_pw"),
+        "validated": "31.73 (3 repeats, 1.45 % error)",  # section "Optimization and validation"
+    },
 }
 
 _DONE_IN = re.compile(r"INFO (\w+): .*\(done in ([0-9.]+) s\)")
