@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import json
+import subprocess
 from pathlib import Path
 
 import pytest
 
-from calib.campaign import load_study, run_campaign
+from calib.campaign import export_batch, load_study, run_campaign
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -78,3 +79,24 @@ def test_tiny_real_campaign(tmp_path):
         assert result["rig"] == "cylinder_lift" and result["params"]["particle_count"] == 30
     assert 0.3 <= calibrated["params"]["static_friction_pp"] <= 0.9
     assert 0 < calibrated["achieved"] < 90 and calibrated["relative_error_percent"] >= 0
+
+
+@pytest.mark.yade
+def test_export_batch_runs_in_yade_batch_and_the_campaign_reuses_them(tmp_path):
+    """The exported screening table runs in YADE's own yade-batch (its generated batch_run.py starts the
+    rig script of each line); the campaign then finds every run done and starts no YADE process."""
+    path = tmp_path / "tiny.toml"
+    path.write_text(STUDY)
+    study, out = load_study(path), tmp_path / "out"
+    table, count = export_batch(study, "screening", out)
+    assert count == 4
+    done = subprocess.run(["yade-batch", "--job-threads=1", "-j", "2", str(table),
+                           str(table.parent / "batch_run.py")], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=900)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    results = sorted((out / "runs").glob("*/result.json"))
+    assert len(results) == 4 and all(json.loads(r.read_text())["rig"] == "cylinder_lift" for r in results)
+    before = {r: r.stat().st_mtime_ns for r in results}
+    assert run_campaign(study, out, progress=False, until="screening", backend="inline") is None
+    assert (out / "stages" / "screening" / "decision.json").is_file()
+    assert {r: r.stat().st_mtime_ns for r in sorted((out / "runs").glob("*/result.json"))} == before

@@ -287,3 +287,27 @@ def test_residual_film_table10_and_equation5_disagree_with_table9():
         low, high = multiplier * (abs(b) - 0.005) ** 2, multiplier * (abs(b) + 0.005) ** 2
         assert low <= table10.loc[term, "ss"] <= high
     assert 261.34 / 266.02 == pytest.approx(0.9824, abs=5e-5)
+
+
+def test_residual_film_optimum_lies_outside_its_design_and_its_conclusions_misprint_it():
+    """The chosen solution (section 4.1 and the abstract: soil-soil static friction 0.38, rolling 0.08,
+    residue-residue static friction 0.33) puts T5 at coded -1.4, outside the Box-Behnken box of Table 5
+    (0.35-0.45), where Eq. (5) predicts 40.18 deg, near the 40.23 the repeats gave; the conclusions print
+    the soil-soil rolling friction as 0.38, coded +5.6, where Eq. (5) gives -14.7 deg."""
+    table5 = pd.read_csv(PAPERS / "residual_film" / "residual_film_bbd_factors_table5.csv").set_index("name")
+    equation = json.loads((PAPERS / "residual_film" / "residual_film_equation5.json").read_text())["coefficients"]
+
+    def coded(name, value):
+        low, high = table5.loc[name, "low"], table5.loc[name, "high"]
+        return (value - (low + high) / 2) / ((high - low) / 2)
+
+    def sigma_deg(t2, t3, t5):
+        x = {"T2": coded("T2", t2), "T3": coded("T3", t3), "T5": coded("T5", t5)}
+        terms = {**x, "T2:T3": x["T2"] * x["T3"], "T2:T5": x["T2"] * x["T5"], "T3:T5": x["T3"] * x["T5"],
+                 **{f"{k}^2": v * v for k, v in x.items()}}
+        return equation["Intercept"] + sum(equation[k] * v for k, v in terms.items())
+
+    assert coded("T5", 0.33) == pytest.approx(-1.4) and not table5.loc["T5", "low"] <= 0.33 <= table5.loc["T5", "high"]
+    assert sigma_deg(0.38, 0.08, 0.33) == pytest.approx(40.18, abs=0.01)  # validated: 40.23 +- 1.09
+    assert coded("T3", 0.38) == pytest.approx(5.6)
+    assert sigma_deg(0.38, 0.38, 0.33) == pytest.approx(-14.67, abs=0.01)  # not an angle of repose at all
