@@ -90,7 +90,7 @@ def test_export_batch_runs_in_yade_batch_and_the_campaign_reuses_them(tmp_path):
     study, out = load_study(path), tmp_path / "out"
     table, count = export_batch(study, "screening", out)
     assert count == 4
-    done = subprocess.run(["yade-batch", "--job-threads=1", "-j", "2", str(table),
+    done = subprocess.run(["yade-batch", "--job-threads=1", "-j", "1", str(table),
                            str(table.parent / "batch_run.py")], cwd=tmp_path, capture_output=True, text=True,
                           timeout=900)
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
