@@ -100,3 +100,26 @@ def test_two_tests_list_every_point_on_each_rig(tmp_path):
     for label, row in lift.items():
         assert drum[f"{label}-drum"][3:] == row[3:] and drum[f"{label}-drum"][1] != row[1]
         assert "drum_diameter_m" in json.loads((Path(drum[f"{label}-drum"][1]) / "params.json").read_text())
+
+
+def test_two_tests_reading_one_run_list_it_once(tmp_path):
+    """Two tests on the same rig and params (the pile's angle and its height) share each run: the table
+    lists it once, so two yade-batch jobs never write one result.json."""
+    material = STUDIES.parent / "materials" / "rice_straw.toml"
+    text = _TWO_TESTS.format(material=material).replace(
+        'rig = { name = "drum", fidelity = "quick" }', 'rig = { name = "cylinder_lift", fidelity = "quick" }').replace(
+        'response = "dynamic_angle_deg", value = 36.0', 'response = "pile_height_m", value = 0.03')
+    study_file = tmp_path / "two.toml"
+    study_file.write_text(text)
+    table, count = export_batch(load_study(study_file), "screening", tmp_path / "out")
+    rows = [shlex.split(ln) for ln in table.read_text().splitlines()[2:]]
+    assert count == len(rows) == len({r[1] for r in rows}) == 12
+
+
+def test_a_space_in_the_study_folder_is_refused_before_anything_is_written(tmp_path):
+    """yade-batch splits table lines on white space: a study folder with a space is a one-line error, and
+    no folder is made."""
+    out = tmp_path / "my study"
+    with pytest.raises(StudyError, match="space in its path"):
+        export_batch(load_study(STUDIES / "rice_straw.toml"), "screening", out)
+    assert not out.exists()

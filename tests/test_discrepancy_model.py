@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 
 import calib.discrepancy as discrepancy
+from calib.discrepancy.case import load_case
+from calib.discrepancy.data import load_measured
 from calib.discrepancy.effects import EFFECTS, effects_in, request_rig_overrides
 from calib.discrepancy.model import (
     Condition,
@@ -19,6 +21,7 @@ from calib.discrepancy.model import (
     rig_overrides,
 )
 from calib.discrepancy.standin import StandinModel
+from calib.discrepancy.yade_model import model_from_case
 from calib.errors import CalibError
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "yade_scripts"))
@@ -170,3 +173,19 @@ def test_request_hash_is_stable():
     assert request_hash(request, "abc") == "57392bdf0aa105a2ab2f1af185721b2e800fa9438e88280611623cca2099f299"
     reordered = Request({"surface_energy_per_moisture_j_m2_pct": 0.001, "static_friction": 0.5}, LIFT, 3)
     assert request_hash(reordered, "abc") == request_hash(request, "abc") != request_hash(request, "other model")
+
+
+def test_yade_model_takes_the_elongation_rod_over_its_whole_range(tmp_path):
+    """Every aspect ratio of the candidate's range resolves into run params of both rigs of the committed
+    elongation case (the rigs' declared rod_sphere_spacing admits the three spheres' spacing, 0 to 4
+    radii): a step above the truth's 3 does not stop the workflow with a parameter error."""
+    folder = Path(__file__).resolve().parents[1] / "data" / "hidden_effect" / "elongation"
+    case = load_case(folder)
+    conditions = load_measured(folder, case.variables).conditions
+    model = model_from_case(case, tmp_path)
+    (parameter,) = EFFECTS["particle_elongation"].parameters
+    base = {**case.model.fixed, "static_friction": 0.6, "rolling_friction": 0.1}
+    for aspect in (1.0 + 1e-6, 1.05, 2.0, 3.0, 3.5, parameter.high):
+        for condition in conditions:
+            params = model.run_params(Request({**base, "aspect_ratio": aspect}, condition, 0))
+            assert params["shape"] == "rod" and params["rod_sphere_spacing"] == pytest.approx(aspect - 1.0)

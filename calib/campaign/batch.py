@@ -75,6 +75,11 @@ def export_batch(study: Study, stage: str, out: str | Path | None = None) -> tup
             raise StudyError(f"rig {test.rig.name!r} has no YADE script ({script}): nothing for yade-batch to run")
         scripts[test.name] = script
     layout = StudyLayout(study_dir_for(study, out))
+    bad = [p for p in (str(layout.root.resolve()), *(str(sc.resolve()) for sc in scripts.values())) if any(
+        c.isspace() for c in p)]
+    if bad:
+        raise StudyError(f"export-batch: {bad[0]!r} has a space in its path, which yade-batch's table cannot hold "
+                         "(it splits lines on white space); use a study folder and a checkout without spaces")
     layout.create()
     module = next(m for m in PIPELINE if m.STAGE == stage)
     ctx = RunContext(study, layout, None, InlineBackend(), None)
@@ -88,17 +93,18 @@ def export_batch(study: Study, stage: str, out: str | Path | None = None) -> tup
     lines = ["# yade-batch table written by calib export-batch; run_dir and rig_script values are quoted "
              "(yade-batch evaluates them)",
              " ".join(["description", "run_dir", "rig_script", *names])]
-    count = 0
+    count, listed = 0, set()
     for i, test in enumerate(study.all_tests):
         test_ctx = context_for_test(ctx, test)
         rig = test_ctx.study.rig.name
         for point in labels_for_test(points, test, i == 0):
-            seed = point_seed(study.seed, point.values, point.replicate, 0)
+            seed = point_seed(test_ctx.study.seed, point.values, point.replicate, 0)
             params = test_ctx.params(point.values, seed)
             rid = run_id(rig, params)
             run_dir = layout.run_dir(rid)
-            if finished_result(rig, params, run_dir) is not None:
-                continue
+            if rid in listed or finished_result(rig, params, run_dir) is not None:
+                continue  # two tests reading other figures of one run (same rig and params) share it
+            listed.add(rid)
             run_dir.mkdir(parents=True, exist_ok=True)
             write_text(run_dir / "params.json", json.dumps(params, indent=1, sort_keys=True))
             values = [repr(point.values[n]) for n in names]

@@ -168,14 +168,14 @@ ELONGATION_ROD_SPHERES = 3
 
 def _elongation(values, condition):
     aspect = float(values["aspect_ratio"])
-    if aspect <= 1.0:
+    if aspect <= 1.0 + 1e-9:  # (closer to 1 the spacing underflows the rod template's sphere count)
         return {"shape": "sphere"}
     radius = _first(values, ("sphere_radius_m",), "particle_elongation")
     # the rod's end spheres touch its ends, so its centres span (aspect - 1) * 2 r; the rig's rod template
     # places round(span / (spacing * r)) + 1 spheres, i.e. ELONGATION_ROD_SPHERES at this spacing (in radii)
     spacing_radii = 2.0 * (aspect - 1.0) / (ELONGATION_ROD_SPHERES - 1)
     return {"shape": "rod", "rod_lengths_m": [aspect * 2.0 * radius], "rod_length_mass_fractions": [1.0],
-            "rod_sphere_spacing": round(spacing_radii, 12)}
+            "rod_sphere_spacing": spacing_radii}
 
 
 def _polydispersity_in_base(rig):
