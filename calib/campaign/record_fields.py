@@ -81,6 +81,11 @@ class DocumentRecord:
     SCHEMA_VERSION: ClassVar[int]
     document: Mapping[str, Any]
 
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if not isinstance(cls.__dict__.get("SCHEMA_VERSION"), int):
+            raise TypeError(f"{cls.__name__}: a DocumentRecord sets SCHEMA_VERSION, the schema it reads and writes")
+
     def to_json(self) -> dict[str, Any]:
         return {"schema_version": self.SCHEMA_VERSION, **self.document}
 
