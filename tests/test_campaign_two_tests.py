@@ -5,12 +5,14 @@ from __future__ import annotations
 import html as htmllib
 import json
 import re
+import statistics
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
+from calib.intervals import t_half_width
 from calib.runs.fake_rig import true_dynamic_angle, true_repose_angle
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "data" / "studies" / "two_tests_fake.toml"
@@ -141,3 +143,25 @@ def test_the_chain_report_has_the_tests_section(classic, tmp_path):
     assert done.returncode == 0, done.stderr
     text = _text(page.read_text())
     assert "with fake_repose + drum" in text and "drum fake_drum dynamic_angle_deg 36 ± 0.5" in text
+
+
+def test_the_chosen_solution_is_repeated_on_every_rig_until_each_interval_is_narrow(tmp_path):
+    """With ``ci_half_width_deg`` the chosen solution is repeated on both rigs, a batch at a time, until the
+    95 % interval of each test's mean is at most that wide (or max_repeats): both tests end with the same
+    number of repeats, each within the width asked."""
+    text = EXAMPLE.read_text().split("[stages]")[0].replace('"two_tests_fake"', '"two_tests_precise"')
+    study = tmp_path / "precise.toml"
+    study.write_text(text + "[rsm]\ncenter_points = 3\n\n[validation]\nsolutions = 2\nrepeats = 2\n"
+                            "ci_half_width_deg = 0.45\nmax_repeats = 12\n")
+    out = tmp_path / "out"
+    done = calib("run", study, "--out", out, "--workers", 1)
+    assert done.returncode == 0, done.stderr
+    record = json.loads((out / "stages" / "validation" / "tests.json").read_text())
+    rows = {row["name"]: row for row in record["tests"]}
+    n = rows["fake_repose"]["n"]
+    assert 2 < n <= 12 and rows["drum"]["n"] == n and len(rows["drum"]["values"]) == n
+    summary = json.loads((out / "stages" / "validation" / "summary.json").read_text())
+    chosen = next(s for s in summary["solutions"] if s["solution"] == summary["chosen"])
+    assert chosen["n"] == n and chosen["ci_half_width"] <= 0.45
+    drum = rows["drum"]["values"]
+    assert t_half_width(statistics.stdev(drum), len(drum)) <= 0.45 + 1e-9

@@ -9,7 +9,9 @@ those of all its repeats, the choice stays that of the first ``repeats``. With
 ``ci_half_width_deg`` the chosen solution is repeated further, a batch of
 :data:`PRECISION_BATCH` at a time, until the 95 % confidence interval of its mean
 (``t(0.975, n - 1) sd / sqrt(n)``) is at most that wide on each side or it has ``max_repeats``
-repeats; the summary records the width asked, the width reached and whether it got there. A solution whose every
+repeats; the summary records the width asked, the width reached and whether it got there. In a study of
+several tests the chosen solution's further repeats run on every test's rig, and the interval asked holds
+for each test whose figure is an angle (``*_deg``). A solution whose every
 repeat failed is reported and left out; the stage fails only if none is left. Writes
 ``repeats.csv`` (solution, repeat, seed, run_id, status, response), ``summary.json`` and
 ``decision.json``.
@@ -82,6 +84,16 @@ def ci_half_width(values: list[float]) -> float | None:
     return t_half_width(statistics.stdev(values), len(values))
 
 
+def _widest_interval(study, mine: list, further: dict[str, list]) -> float | None:
+    """The widest 95 % half-width of the chosen solution's mean over the tests whose figure is an angle
+    (``*_deg``; the main test always): the precision asked holds when every one is at most that wide."""
+    widths = [ci_half_width([o.response for o in mine if o.status == "done"])]
+    for test in study.tests:
+        if test.target.response.endswith("_deg"):
+            widths.append(ci_half_width([o.response for o in further[test.name] if o.status == "done"]))
+    return None if any(w is None for w in widths) else max(widths)
+
+
 def _summary(sol: dict[str, Any], outcomes: list, target: float) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     """One solution's mean, sd, CV and relative error over its repeats, and its rows of repeats.csv."""
     rows = [{"solution": sol["rank"], "repeat": r, "seed": o.seed, "run_id": o.run_id, "status": o.status,
@@ -115,7 +127,7 @@ def run(ctx: RunContext) -> dict[str, Any]:
     errors = ", ".join(f"solution {s['solution']}: {s['relative_error_percent']:.2f}%" for s in usable)
     dropped = [str(s["solution"]) for s in summaries if not s["n"]]
     reason = f"smallest relative error of the mean of {repeats} repeats ({errors})"
-    over_tests = None
+    over_tests, runs = None, {}
     if study.tests:  # every solution's repeats on every rig; chosen by the sum of ((mean - target)/sd)^2
         runs = {study.all_tests[0].name: outcomes, **validation_on_tests(ctx, STAGE, plan(ctx))}
         best, over_tests = choose_over_tests(ctx, summaries, runs, repeats)
@@ -128,26 +140,33 @@ def run(ctx: RunContext) -> dict[str, Any]:
     if dropped:
         reason += f"; solution(s) {', '.join(dropped)} left out: every repeat failed"
     confirm = study.validation.confirm_repeats
+    k = next(i for i, s in enumerate(summaries) if s is chosen)
+    mine = outcomes[k * repeats: (k + 1) * repeats]
+    # a study of several tests repeats the chosen solution on every test's rig: its further tests' runs
+    further = {t.name: runs[t.name][k * repeats: (k + 1) * repeats] for t in study.tests} if study.tests else {}
+
+    def repeat_chosen(first: int, last: int) -> None:
+        nonlocal mine
+        points = confirm_plan(ctx, solutions[k], first, last)
+        mine = mine + run_points(ctx, STAGE, points, require_all=False)
+        for name, done in validation_on_tests(ctx, STAGE, points).items():
+            further[name] = further[name] + done
+
     if confirm > repeats:  # the chosen solution topped up to confirm repeats (liu2025: five)
-        k = next(i for i, s in enumerate(summaries) if s is chosen)
-        extra = run_points(ctx, STAGE, confirm_plan(ctx, solutions[k]), require_all=False)
-        per_solution[k] = _summary(solutions[k], outcomes[k * repeats: (k + 1) * repeats] + extra, target)
+        repeat_chosen(repeats, confirm)
+        per_solution[k] = _summary(solutions[k], mine, target)
         chosen = summaries[k] = per_solution[k][0]
         chosen["chosen_by_repeats"] = repeats
         reason += (f"; confirmed with {chosen['n']} repeats in all: mean {chosen['mean']:.4g}, "
                    f"relative error {chosen['relative_error_percent']:.2f}%")
     precision = study.validation.ci_half_width_deg
     if precision > 0:
-        k = next(i for i, s in enumerate(summaries) if s is chosen)
-        mine = outcomes[k * repeats: (k + 1) * repeats] + (extra if confirm > repeats else [])
         cap = study.validation.max_repeats
         while True:
-            width = ci_half_width([o.response for o in mine if o.status == "done"])
+            width = _widest_interval(study, mine, further)
             if (width is not None and width <= precision) or len(mine) >= cap:
                 break
-            mine += run_points(ctx, STAGE,
-                               confirm_plan(ctx, solutions[k], len(mine), min(len(mine) + PRECISION_BATCH, cap)),
-                               require_all=False)
+            repeat_chosen(len(mine), min(len(mine) + PRECISION_BATCH, cap))
         per_solution[k] = _summary(solutions[k], mine, target)
         first_choice = chosen.get("chosen_by_repeats", repeats)
         chosen = summaries[k] = per_solution[k][0]
@@ -155,9 +174,13 @@ def run(ctx: RunContext) -> dict[str, Any]:
         reached = width is not None and width <= precision
         chosen.update(ci_half_width_asked=precision, ci_half_width=width, ci_half_width_reached=reached)
         shown = "undefined" if width is None else f"{width:.3g}"
-        reason += (f"; repeated for precision: 95 % interval of the mean ±{shown} with {chosen['n']} repeats "
+        over = f" (the widest of the {len(study.all_tests)} tests' angles)" if study.tests else ""
+        reason += (f"; repeated for precision: 95 % interval of the mean ±{shown}{over} with {chosen['n']} repeats "
                    + (f"(asked ±{precision:g}: reached)" if reached else
                       f"(asked ±{precision:g}: not reached within max_repeats = {cap})"))
+    if over_tests is not None and len(mine) > repeats:  # the chosen solution's rows with all its repeats
+        _, rows_now = choose_over_tests(ctx, [chosen], {study.all_tests[0].name: mine, **further}, len(mine))
+        next(s for s in over_tests if s["solution"] == chosen["solution"])["tests"] = rows_now[0]["tests"]
     rows = [row for _, solution_rows in per_solution for row in solution_rows]
     repeats_csv = write_frame(layout.stage_file(STAGE, "repeats.csv"), pd.DataFrame(rows))
     summary = ValidationSummary(
