@@ -232,3 +232,20 @@ def test_a_stopped_batch_keeps_the_runs_already_finished(tmp_path, monkeypatch):
     assert len(files) == 2 and not any(p.name.startswith(".tmp-") for p in files)
     stored = sorted((json.loads(p.read_text())["request"]["seed"], json.loads(p.read_text())["result"]) for p in files)
     assert stored == [(0, {"dynamic_angle_deg": 30.0}), (1, {"dynamic_angle_deg": 31.0})]   # drum_r10's two seeds
+
+
+def test_progress_says_each_batch_of_model_runs_and_nothing_for_cache_hits(tmp_path):
+    """``progress`` gets one line before and one after each batch the model has to run, with its size, the
+    batch's cache hits and the counts so far; a second diagnosis answered from the cache prints none."""
+    directory = write_case(tmp_path / "c", COHESION, seed=1)
+    case = load_case(directory)
+    lines: list[str] = []
+    first = diagnose(case, StandinModel(), cache_dir=tmp_path / "cache", progress=lines.append)
+    starts = [ln for ln in lines if ln.endswith("so far)")]
+    ends = [ln for ln in lines if ln.startswith("model runs: ") and " done in " in ln]
+    assert len(starts) == len(ends) >= 2 and len(lines) == 2 * len(starts)
+    assert starts[0].startswith("model runs: ") and "0 run and 0 from the cache so far" in starts[0]
+    assert sum(int(ln.split()[2]) for ln in starts) == first.evaluations
+    again: list[str] = []
+    diagnose(case, StandinModel(), cache_dir=tmp_path / "cache", progress=again.append)
+    assert again == []

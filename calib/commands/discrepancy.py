@@ -69,7 +69,12 @@ def run(args: argparse.Namespace) -> int:
     case = load_case(case_file)
     cache = args.cache or out / "discrepancy_cache"
     model = model_for_case(case, out / "discrepancy_runs")
-    diagnosis = diagnose(case, model, cache_dir=cache, report=lambda line: print(line, file=sys.stderr, flush=True))
+    def to_stderr(line: str) -> None:
+        print(line, file=sys.stderr, flush=True)
+
+    # a YADE case's batches take minutes each: say what runs (the stand-in answers in milliseconds)
+    progress = to_stderr if case.model.backend == "yade" else None
+    diagnosis = diagnose(case, model, cache_dir=cache, report=to_stderr, progress=progress)
     json_path, text_path = diagnosis.write(out)
     if args.json:
         print(json.dumps(diagnosis.to_dict(), indent=1))

@@ -27,6 +27,7 @@ import inspect
 import json
 import os
 import tempfile
+import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -73,16 +74,21 @@ def _takes_on_result(model: ConditionModel) -> bool:
 class CachedModel:
     """A condition model whose results are cached on disk by content hash (see the module docstring).
 
-    ``report`` receives the one-line notice of each lost run (the workflow prints it).
+    ``report`` receives the one-line notice of each lost run (the workflow prints it);
+    ``progress``, if given, one line before and one after each batch that needs model runs
+    (how many, how many of the batch the cache answered, the counts so far, the batch's time):
+    a YADE diagnosis runs for an hour or more, and ``calib discrepancy`` prints these.
     """
 
     def __init__(self, model: ConditionModel, cache_dir: str | Path | None, model_key: str = "",
-                 report: Callable[[str], None] | None = None) -> None:
+                 report: Callable[[str], None] | None = None,
+                 progress: Callable[[str], None] | None = None) -> None:
         self.model = model
         self.observables = tuple(model.observables)
         self.cache_dir = Path(cache_dir) if cache_dir is not None else None
         self.model_key = model_key
         self.report = report
+        self.progress = progress
         self.evaluations = 0   # requests actually sent to the model (model runs)
         self.cache_hits = 0    # requests answered from the cache
         self.lost: list[dict[str, Any]] = []   # runs that failed on every attempt, in order
@@ -138,8 +144,14 @@ class CachedModel:
 
             batch = [requests[i] for i in todo]
             self.evaluations += len(todo)
+            if self.progress is not None:
+                self.progress(f"model runs: {len(todo)} to do ({len(requests) - len(todo)} of this batch from the "
+                              f"cache; {self.evaluations - len(todo)} run and {self.cache_hits} from the cache so far)")
+            started = time.monotonic()
             fresh = (self.model.evaluate(batch, on_result=keep) if _takes_on_result(self.model)
                      else self.model.evaluate(batch))
+            if self.progress is not None:
+                self.progress(f"model runs: {len(todo)} done in {time.monotonic() - started:.0f} s")
             if len(fresh) != len(todo):
                 raise DiscrepancyError(f"the model returned {len(fresh)} results for {len(todo)} requests")
             for k, (i, result) in enumerate(zip(todo, fresh, strict=True)):

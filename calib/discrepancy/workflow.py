@@ -223,17 +223,19 @@ def choose(confirmations: list[dict]) -> dict | None:
 
 def diagnose(case: Case, model: ConditionModel, *, measured: MeasuredData | None = None,
              cache_dir: str | Path | None = None, library: Mapping[str, Effect] = EFFECTS,
-             report: Callable[[str], None] | None = None) -> Diagnosis:
+             report: Callable[[str], None] | None = None,
+             progress: Callable[[str], None] | None = None) -> Diagnosis:
     """Run the whole workflow on ``case`` with ``model`` (see the module docstring).
 
     A run the model loses (every attempt failed) is left out where its condition has other
     seeds (:mod:`calib.discrepancy.evaluate`); ``report`` gets one line for each as it happens,
-    and the diagnosis records them (``lost_runs``).
+    and the diagnosis records them (``lost_runs``); ``progress`` one line before and after each
+    batch of model runs (:class:`calib.discrepancy.evaluate.CachedModel`).
     """
     if measured is None:
         measured = load_measured(case.directory, case.variables)
     _check_data(case, measured)
-    cached = CachedModel(model, cache_dir, case.model_hash(), report=report)
+    cached = CachedModel(model, cache_dir, case.model_hash(), report=report, progress=progress)
     seeds = [case.seed + i for i in range(case.model.seeds)]
     train = [c for c in measured.conditions if c.id not in case.held_out]
     held = [c for c in measured.conditions if c.id in case.held_out]
