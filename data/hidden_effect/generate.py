@@ -128,6 +128,7 @@ class CaseSpec:
     noise_sd: float = 1.0
     seed: int = 0
     fidelity: str = "quick"
+    max_iterations: int = 2                         # [discrepancy] max_iterations
 
 
 def _moisture_conditions() -> tuple[Condition, ...]:
@@ -224,6 +225,10 @@ CASES = {
         # of ~3.5 deg in the lifts dominating their sigma) elongation was ranked first (55 %
         # explained, aspect ratio 2.67) but its Holm p was 0.078
         replicates=6, model_seeds=2, seed=3000,
+        # its base ends at the rolling friction's upper bound (0.3), where a refused step used up the
+        # 2 + 3 iterations of the other cases before the base converged: the workflow said "raise
+        # [discrepancy] max_iterations", which this does
+        max_iterations=4,
     ),
 }
 
@@ -298,7 +303,8 @@ def case_toml(spec: CaseSpec) -> str:
     lines += ["", "[conditions]", f"variables = {_toml_value(list(spec.variables))}",
               f"held_out = {_toml_value(list(spec.held_out))}", "",
               "[discrepancy]",
-              "max_iterations = 2    # Gauss-Newton steps per calibration (each one batch of DEM runs)", ""]
+              f"max_iterations = {spec.max_iterations}    # Gauss-Newton steps per calibration (each one batch of DEM "
+              "runs)", ""]
     return "\n".join(lines)
 
 
