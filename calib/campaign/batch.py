@@ -26,7 +26,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from calib.campaign.executor import RunContext, point_seed
+from calib.campaign.executor import RunContext
 from calib.campaign.layout import STAGES, StudyLayout
 from calib.campaign.multi_test import context_for_test, labels_for_test
 from calib.campaign.pipeline import study_dir_for
@@ -36,7 +36,6 @@ from calib.campaign.study import Study
 from calib.errors import CalibError, StudyError
 from calib.runs.backends import InlineBackend
 from calib.runs.rigs import finished_result
-from calib.sim.runner import run_id
 from calib.sim.schema import scripts_dir
 
 __all__ = ["export_batch"]
@@ -98,10 +97,7 @@ def export_batch(study: Study, stage: str, out: str | Path | None = None) -> tup
         test_ctx = context_for_test(ctx, test)
         rig = test_ctx.study.rig.name
         for point in labels_for_test(points, test, i == 0):
-            seed = point_seed(test_ctx.study.seed, point.values, point.replicate, 0)
-            params = test_ctx.params(point.values, seed)
-            rid = run_id(rig, params)
-            run_dir = layout.run_dir(rid)
+            _, params, rid, run_dir = test_ctx.planned_run(point, 0)
             if rid in listed or finished_result(rig, params, run_dir) is not None:
                 continue  # two tests reading other figures of one run (same rig and params) share it
             listed.add(rid)

@@ -98,6 +98,14 @@ class RunContext:
         rig = self.study.rig
         return resolve_run_params(rig.name, self.study.material_file, rig.fidelity, rig.fixed, values, seed)
 
+    def planned_run(self, point: RunPoint, attempt: int) -> tuple[int, dict[str, Any], str, Path]:
+        """Attempt ``attempt`` at ``point`` on this study's rig: its seed, params, run id and run folder
+        (the run :func:`run_points` makes, and ``calib export-batch`` lists)."""
+        seed = point_seed(self.study.seed, point.values, point.replicate, attempt)
+        params = self.params(point.values, seed)
+        rid = content_id(self.study.rig.name, params)
+        return seed, params, rid, self.layout.run_dir(rid)
+
 
 def run_points(ctx: RunContext, stage: str, points: list[RunPoint], *, require_all: bool = True) -> list[PointOutcome]:
     """Make sure every point has a finished run (see the module notes); outcomes in order."""
@@ -119,14 +127,11 @@ def _run_points(ctx: RunContext, stage: str, points: list[RunPoint], require_all
         point, out = points[i], outcomes[i]
         if attempt > study.execution.retries:
             return None
-        seed = point_seed(study.seed, point.values, point.replicate, attempt)
         try:
-            params = ctx.params(point.values, seed)
+            seed, params, rid, run_dir = ctx.planned_run(point, attempt)
         except CalibError as exc:
             raise CampaignError(f"{stage}: design point {point.label} is outside what rig {rig!r} accepts ({exc}); "
                                 "narrow the factor ranges or the ascent step") from None
-        rid = content_id(rig, params)
-        run_dir = ctx.layout.run_dir(rid)
         out.run_id, out.seed = rid, seed
         task = RunTask(rig, params, str(run_dir), study.target.response, study.rig.timeout_s)
         if rid in queued:  # the same run asked twice in this stage: wait for it once
