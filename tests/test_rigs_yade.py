@@ -219,3 +219,22 @@ def test_clump_time_step_follows_the_rods_inertia_and_leaves_spheres_alone(tmp_p
     # YADE's clump mass and inertia come from a grid (clump_discretization 12): a few per cent
     assert steps["rod", "clump"] / steps["rod", "sphere"] == pytest.approx(factor, rel=0.04)
     assert steps["sphere", "clump"] == steps["sphere", "sphere"]
+
+
+def test_elongation_candidate_rods_run_overlapping_and_parted(tmp_path):
+    """The discrepancy library's elongation rod (three spheres spread over the rod, calib/discrepancy/effects.py)
+    runs in YADE at aspect ratio 2 (spheres overlapping by half) and 4.5 (parted by 1.5 radii): three spheres per
+    particle, YADE's clump mass from its grid within a few per cent of the template's volume times the density."""
+    from calib.discrepancy.effects import EFFECTS
+
+    elongation = EFFECTS["particle_elongation"]
+    base = {"particle_count": 16, "cylinder_radius_m": 0.02, "stiffness_scale": 0.1, "max_sim_time_s": 0.01,
+            "sphere_radius_m": 0.002, "size_ratio_min": 1.0, "size_ratio_max": 1.0}
+    for aspect, parted in ((2.0, False), (4.5, True)):
+        over = {**base, **elongation.rig_overrides({"aspect_ratio": aspect, "sphere_radius_m": 0.002}, None)}
+        params = resolve_params("cylinder_lift", overrides=over)
+        result = run_rig("cylinder_lift", params, tmp_path / f"aspect_{aspect}").result
+        assert result["spheres"] == 3 * result["particles"] == 48, aspect
+        if parted:  # the clump is three whole spheres
+            sphere_mass = params["density_kg_m3"] * 4.0 / 3.0 * math.pi * 0.002**3
+            assert result["metrics"]["total_mass_kg"] == pytest.approx(48 * sphere_mass, rel=0.05)
