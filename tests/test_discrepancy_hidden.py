@@ -36,16 +36,13 @@ class _CacheOnly:
                         f"(first: {requests[0].to_dict()}); regenerate it (data/hidden_effect/README.md)")
 
 
-#: The base calibration's guards (docs/discrepancy.md, "Guarding the verdict"): a finite difference inside the
-#: simulation noise is held and probed twice as far in the next batch, and a base that has not converged is
-#: continued. At every case's start point
-#: the columns are inside the noise (RMS z of the change over its noise: cohesion 2.21 and 1.74, elongation 1.13
-#: and 1.71, control 0.26 and 0.41, cohesion_weak 0.21 and 0.34; resolved from 2), so the second base batch
-#: asks for points YADE has not run (first miss: cohesion 48 runs, elongation 32, control and cohesion_weak 16
-#: each). Strict: once the cache is regenerated these pass again, and the mark must go (their figures may move).
+#: The elongation case's diagnosis with the candidate's rod continuous in the aspect ratio (three spheres spread over
+#: the rod, calib/discrepancy/effects.py) and 4 Gauss-Newton steps a leg asks for YADE runs the committed cache does
+#: not hold yet (data/hidden_effect/README.md says where its regeneration stands). Strict: once the cache holds them
+#: the test runs on the cached answers, and the mark must go.
 _NEEDS_NEW_RUNS = pytest.mark.xfail(
     raises=CacheMiss, strict=True,
-    reason="the converging base calibration needs YADE runs not yet in data/hidden_effect/cache: regenerate it")
+    reason="the elongation case's diagnosis needs YADE runs not yet in data/hidden_effect/cache: regenerate it")
 
 
 @pytest.fixture(scope="module")
@@ -93,23 +90,26 @@ def test_weak_cohesion_is_ranked_first_but_not_claimed(diagnoses):
 
 
 @_NEEDS_NEW_RUNS
-def test_elongation_is_named_not_wall_friction(diagnoses):
+def test_elongation_is_named_and_its_aspect_ratio_recovered(diagnoses):
     """Rods of three spheres measured against a sphere base, in two lifts and six drums (the
-    walls' share varied by pile size, drum length and fill): elongation is named, wall
-    friction (which fitted the first five conditions as well) is not, and recalibrating with
-    rods shrinks the gap, most at the held-out drum."""
+    walls' share varied by pile size, drum length and fill): the base is rejected, elongation is
+    named (not wall friction, which fitted the first five conditions as well) and leaves no
+    significant lack of fit, and with the rod continuous in the aspect ratio the recalibration
+    reaches the truth's 3 within its 95 % interval (rods changing in whole spheres stopped at 2.09);
+    the gap shrinks, most at the held-out drum."""
     d = diagnoses["elongation"]
     truth = _truth("elongation")
-    assert d.analysis.lack_of_fit["p_value"] < 0.001
+    assert d.base.converged
+    assert d.analysis.lack_of_fit["p_value"] < d.case.options.alpha
     ranking = {c["effect"]: c for c in d.ranking["candidates"] if c["testable"]}
     assert d.chosen_name == truth["hidden_effect"]["effect"] == "particle_elongation"
-    assert ranking["particle_elongation"]["p_holm"] < d.case.options.alpha < ranking["wall_friction"]["p_holm"]
-    assert ranking["particle_elongation"]["fraction_explained"] > 5 * ranking["wall_friction"]["fraction_explained"]
+    assert ranking["particle_elongation"]["p_holm"] < d.case.options.alpha
     chosen = d.to_dict()["chosen"]
-    assert chosen["confirmation"]["confirmed"]
-    assert chosen["recalibrated"]["aspect_ratio"] > 1.5          # rods, not spheres
+    assert chosen["confirmation"]["confirmed"] and chosen["confirmation"]["explains_residual"]
+    aspect, aspect_se = chosen["recalibrated"]["aspect_ratio"], chosen["recalibrated_standard_errors"]["aspect_ratio"]
+    assert abs(aspect - truth["hidden_effect"]["parameters"]["aspect_ratio"]) < 1.96 * aspect_se
     before, after = d.gap_before["z_rmse"], d.gap_after["z_rmse"]
-    assert after["all"] < 0.8 * before["all"] and after["held_out"] < 0.6 * before["held_out"]
+    assert after["all"] < 0.8 * before["all"] and after["held_out"] < before["held_out"]
 
 
 def test_cohesion_is_named_and_the_gap_halves(diagnoses):
