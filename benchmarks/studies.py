@@ -31,11 +31,6 @@ PAPERS: dict[str, dict] = {
         "significant": ("restitution_pp", "static_friction_pp", "rolling_friction_pp"),  # Table 4 (A, B, C)
         "validated": "31.73 (5 EDEM repeats, CV 2.03 %, 2.13 % error)",  # section "Validation"
     },
-    "rice_straw_sequential": {
-        "citation": "liu2025",
-        "significant": ("restitution_pp", "static_friction_pp", "rolling_friction_pp"),
-        "validated": "31.73 (5 EDEM repeats, CV 2.03 %, 2.13 % error)",
-    },
     "cotton_drum": {
         "citation": "residual_film",
         # Table 3: soil-soil static (T2) and rolling (T3) friction, residue-residue static friction (T5)
@@ -62,6 +57,7 @@ PAPERS: dict[str, dict] = {
         "validated": "31.73 (3 repeats, 1.45 % error)",  # section "Optimization and validation"
     },
 }
+PAPERS["rice_straw_sequential"] = PAPERS["rice_straw"]  # the same paper, calibrated sequentially
 
 _DONE_IN = re.compile(r"INFO (\w+): .*\(done in ([0-9.]+) s\)")
 

@@ -118,6 +118,19 @@ def test_the_chain_runs_every_design_point_on_both_rigs(classic):
     assert "ascent: skipped" in stdout
 
 
+def test_the_screening_p_is_corrected_for_testing_on_two_rigs(classic):
+    """A factor's p over two tests is twice the smaller of its two p values (Bonferroni), at most 1."""
+    out, _, _ = classic
+    screening = json.loads((out / "stages" / "screening" / "decision.json").read_text())
+    by_test = screening["p_values_by_test"]
+    for term, p in screening["p_values"].items():
+        if term.startswith("dummy"):
+            continue
+        smallest = min(by_test[name][term] for name in by_test)
+        assert p == pytest.approx(min(1.0, 2 * smallest))
+    assert "Bonferroni" in screening["ranking_rule"]
+
+
 def test_the_chain_meets_both_targets_and_the_drum_narrows_the_box(classic):
     """The joint optimum, validated on both rigs, meets both targets; the surfaces' ±2 sd box shrinks for
     static_friction_pw."""

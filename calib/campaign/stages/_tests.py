@@ -6,7 +6,9 @@ files are written as for a study of one test and each further test's beside them
 
 - **screening**: one ANOVA per test; a factor's score is its largest effect over the tests in
   units of that test's measurement sd (``|effect| / sd``), its p the smallest p over the tests
-  (significant for any test); the factors are ranked by score and selected by the usual rule;
+  times the number of tests that gave one, capped at 1 (Bonferroni: significant for any test at
+  the study's alpha over all of them; the uncorrected smallest p is kept as ``p_min``); the
+  factors are ranked by score and selected by the usual rule;
 - **ascent**: a path toward one target is not defined for several, so the response surface
   spans the screening ranges of the selected factors (as with ``[ascent] enabled = false``);
 - **response surface**: one fit (with its ANOVA) per test on the same design, and
@@ -35,8 +37,8 @@ from calib.campaign.study import TestSpec
 from calib.rsm import ResponseSurface, analyze_screening, fit_response_surface
 from calib.rsm.joint import consistent_box, joint_optimize
 
-__all__ = ["choose_over_tests", "optimize_over_tests", "rsm_on_tests", "screen_on_tests", "surfaces_of_tests",
-           "file_of_test", "validation_on_tests"]
+__all__ = ["choose_over_tests", "optimize_over_tests", "p_over_tests", "rsm_on_tests", "screen_on_tests",
+           "surfaces_of_tests", "file_of_test", "validation_on_tests"]
 
 
 def file_of_test(ctx: RunContext, stage: str, name: str, test: TestSpec) -> Path:
@@ -49,12 +51,23 @@ def _run_on(ctx: RunContext, stage: str, test: TestSpec, points: list[RunPoint],
     return run_points(context_for_test(ctx, test), stage, labels_for_test(points, test, False), require_all=require_all)
 
 
+def p_over_tests(p_values: list[float]) -> float | None:
+    """A factor's screening p over several tests: the smallest times their number, at most 1.
+
+    Bonferroni's bound: a factor that affects none of k tests reaches the smallest of k p values
+    below alpha with a chance of up to k x alpha, so the smallest is multiplied by k. None when
+    no test gave a p (a saturated design).
+    """
+    return min(1.0, len(p_values) * min(p_values)) if p_values else None
+
+
 def screen_on_tests(ctx: RunContext, stage: str, table, dummies: list[str], points: list[RunPoint],
                     main_effects: list[dict]) -> tuple[list[dict], dict[str, Any], list[Path]]:
     """The screening design on every further test; the effects ranked over all tests.
 
-    Returns the combined effects (``term``, ``effect``: the main test's, ``p``: the smallest,
-    ``score``, ``rank``), the decision's extra keys and the files written.
+    Returns the combined effects (``term``, ``effect``: the main test's, ``p``: the smallest
+    over the tests, Bonferroni-corrected by :func:`p_over_tests`; ``p_min``, ``score``,
+    ``rank``), the decision's extra keys and the files written.
     """
     study = ctx.study
     factors = [f.as_factor() for f in study.factors]
@@ -76,12 +89,13 @@ def screen_on_tests(ctx: RunContext, stage: str, table, dummies: list[str], poin
                   for name, effects in by_test.items()}
         ps = [next(x for x in effects if x["term"] == e["term"])["p"] for effects in by_test.values()]
         ps = [p for p in ps if p is not None]
-        combined.append({"term": e["term"], "effect": e["effect"], "p": min(ps) if ps else None,
-                         "score": max(scores.values()), "scores": scores})
+        combined.append({"term": e["term"], "effect": e["effect"], "p": p_over_tests(ps),
+                         "p_min": min(ps) if ps else None, "score": max(scores.values()), "scores": scores})
     for rank, e in enumerate(sorted(combined, key=lambda e: -e["score"]), start=1):
         e["rank"] = rank
     details = {
-        "ranking_rule": "over every test: score = the largest |effect| / measurement sd, p = the smallest p",
+        "ranking_rule": ("over every test: score = the largest |effect| / measurement sd, "
+                         "p = the smallest p times the number of tests (Bonferroni, at most 1)"),
         "effects_by_test": {name: {x["term"]: x["effect"] for x in effects} for name, effects in by_test.items()},
         "p_values_by_test": {name: {x["term"]: x["p"] for x in effects} for name, effects in by_test.items()},
         "scores": {e["term"]: e["score"] for e in combined},

@@ -143,7 +143,7 @@ def run(ctx: RunContext) -> dict[str, Any]:
     k = next(i for i, s in enumerate(summaries) if s is chosen)
     mine = outcomes[k * repeats: (k + 1) * repeats]
     # a study of several tests repeats the chosen solution on every test's rig: its further tests' runs
-    further = {t.name: runs[t.name][k * repeats: (k + 1) * repeats] for t in study.tests} if study.tests else {}
+    further = {t.name: runs[t.name][k * repeats: (k + 1) * repeats] for t in study.tests}
 
     def repeat_chosen(first: int, last: int) -> None:
         nonlocal mine
