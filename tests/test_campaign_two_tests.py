@@ -178,3 +178,25 @@ def test_the_chosen_solution_is_repeated_on_every_rig_until_each_interval_is_nar
     assert chosen["n"] == n and chosen["ci_half_width"] <= 0.45
     drum = rows["drum"]["values"]
     assert t_half_width(statistics.stdev(drum), len(drum)) <= 0.45 + 1e-9
+
+
+def test_the_noisier_rig_sets_the_copies_of_the_design_for_precision(tmp_path):
+    """With ``[rsm] se_target_deg`` each copy of the design runs on both rigs, each test's pure error comes
+    from its own runs, and the noisier drum (sd 0.9 against the lift's 0.3) sets the copies run."""
+    text = EXAMPLE.read_text().split("[stages]")[0].replace('"two_tests_fake"', '"two_tests_replicated"')
+    text = text.replace("fixed = { noise_sd_deg = 0.3 }", "fixed = { noise_sd_deg = 0.9 }")
+    study = tmp_path / "replicated.toml"
+    study.write_text(text + "[rsm]\ncenter_points = 1\nreplicates = 2\nse_target_deg = 0.45\nmax_replicates = 6\n\n"
+                            "[validation]\nsolutions = 1\nrepeats = 2\n")
+    out = tmp_path / "out"
+    done = calib("run", study, "--out", out, "--workers", 1)
+    assert done.returncode == 0, done.stderr
+    record = json.loads((out / "stages" / "rsm" / "decision.json").read_text())["replication"]
+    by_test = record["by_test"]
+    assert set(by_test) == {"fake_repose", "drum"} and record["test"] == "drum"
+    assert by_test["drum"]["pure_error_sd"] > 2 * by_test["fake_repose"]["pure_error_sd"]
+    assert by_test["drum"]["replicates_needed"] > by_test["fake_repose"]["replicates_needed"]
+    assert record["replicates"] >= min(by_test["drum"]["replicates_needed"], 6) > 2
+    design = (out / "stages" / "rsm" / "design.csv").read_text().splitlines()
+    assert len((out / "stages" / "rsm" / "design-drum.csv").read_text().splitlines()) == len(design)
+    assert len(design) - 1 == record["runs"]

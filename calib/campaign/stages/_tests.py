@@ -19,8 +19,10 @@ files are written as for a study of one test and each further test's beside them
   (:func:`calib.rsm.joint.joint_optimize`);
 - **validation**: each solution's repeats run on every rig; the solution with the smallest
   sum of ``((mean - target) / sd)^2`` is chosen; ``tests.json`` gives each test's error.
-  Confirmation and precision repeats (``confirm_repeats``, ``ci_half_width_deg``) are the main
-  test's only.
+  Confirmation and precision repeats (``confirm_repeats``, ``ci_half_width_deg``) run on every
+  rig, until each test's interval is as narrow as asked;
+- **precision** (``[rsm] se_target_deg``): each copy of the design runs on every rig and the copies
+  asked for are those of the test whose pure error needs the most.
 """
 
 from __future__ import annotations
@@ -37,8 +39,8 @@ from calib.campaign.study import TestSpec
 from calib.rsm import ResponseSurface, analyze_screening, fit_response_surface
 from calib.rsm.joint import consistent_box, joint_optimize
 
-__all__ = ["choose_over_tests", "optimize_over_tests", "p_over_tests", "rsm_on_tests", "screen_on_tests",
-           "surfaces_of_tests", "file_of_test", "validation_on_tests"]
+__all__ = ["choose_over_tests", "optimize_over_tests", "p_over_tests", "responses_on_tests", "rsm_on_tests",
+           "screen_on_tests", "surfaces_of_tests", "file_of_test", "validation_on_tests"]
 
 
 def file_of_test(ctx: RunContext, stage: str, name: str, test: TestSpec) -> Path:
@@ -101,6 +103,11 @@ def screen_on_tests(ctx: RunContext, stage: str, table, dummies: list[str], poin
         "scores": {e["term"]: e["score"] for e in combined},
     }
     return combined, details, outputs
+
+
+def responses_on_tests(ctx: RunContext, stage: str, points: list[RunPoint]) -> dict[str, list[float]]:
+    """Each further test's responses at ``points``, run on its rig (runs already made are reused)."""
+    return {test.name: [o.response for o in _run_on(ctx, stage, test, points)] for test in ctx.study.tests}
 
 
 def rsm_on_tests(ctx: RunContext, stage: str, factors, table, points: list[RunPoint],

@@ -39,7 +39,7 @@ from calib.campaign.records import (
 )
 from calib.campaign.stage_records import FitRecord
 from calib.campaign.stages._common import add_outcomes, points_from_rows, replicated_table, tidy
-from calib.campaign.stages._tests import rsm_on_tests
+from calib.campaign.stages._tests import responses_on_tests, rsm_on_tests
 from calib.doe import Factor, box_behnken, central_composite, design_table
 from calib.errors import CampaignError
 from calib.rsm import fit_response_surface, pooled_pure_error_sd, replicates_for_standard_error
@@ -91,7 +91,10 @@ def replicate_for_precision(ctx: RunContext, outcomes: list) -> tuple[Any, list,
     ``outcomes`` are those of the first ``[rsm] replicates`` copies. Returns the run table of
     every copy run, the outcomes of all its rows and the ``replication`` record: the target,
     the sd and its degrees of freedom, the copies asked for and run, the standard error
-    reached, whether the target was reached, and one entry per estimate (``estimates``).
+    reached, whether the target was reached, and one entry per estimate (``estimates``). With
+    several tests every copy runs on every rig, each test's pure error is estimated from its own
+    runs, and the test that needs the most copies sets them (``test``; ``by_test`` has each
+    test's sd, degrees of freedom and copies needed).
     """
 
     opts = ctx.study.rsm
@@ -100,12 +103,14 @@ def replicate_for_precision(ctx: RunContext, outcomes: list) -> tuple[Any, list,
     coded_columns = [f"{f.name}_coded" for f in factors]
     estimates = []
     while True:
-        sd, df = pooled_pure_error_sd([o.response for o in outcomes], table[coded_columns].to_numpy())
-        if sd is None:
-            raise CampaignError("rsm: [rsm] se_target_deg needs replicated runs to estimate the pure error from")
-        needed = replicates_for_standard_error(sd, target)
-        estimates.append({"replicates": copies, "runs": len(outcomes), "pure_error_sd": sd, "pure_error_df": df,
-                          "replicates_needed": needed})
+        by_test = _pure_errors(ctx, factors, table, outcomes, coded_columns)
+        worst = max(by_test, key=lambda name: by_test[name]["replicates_needed"])
+        sd, df, needed = (by_test[worst][k] for k in ("pure_error_sd", "pure_error_df", "replicates_needed"))
+        estimate = {"replicates": copies, "runs": len(outcomes), "pure_error_sd": sd, "pure_error_df": df,
+                    "replicates_needed": needed}
+        if len(by_test) > 1:
+            estimate.update(test=worst, by_test=by_test)
+        estimates.append(estimate)
         if copies >= needed or copies >= cap:
             break
         copies += math.ceil((min(needed, cap) - copies) / 2)
@@ -115,7 +120,29 @@ def replicate_for_precision(ctx: RunContext, outcomes: list) -> tuple[Any, list,
     record = {"se_target_deg": target, "max_replicates": cap, "pure_error_sd": sd, "pure_error_df": df,
               "replicates_needed": needed, "replicates": copies, "runs": len(outcomes), "se_deg": se,
               "reached": copies >= needed, "estimates": estimates}
+    if len(by_test) > 1:
+        record.update(test=worst, by_test=by_test)
     return table, outcomes, record
+
+
+def _pure_errors(ctx: RunContext, factors, table, outcomes: list, coded_columns: list[str]) -> dict[str, dict]:
+    """Per test (the main one first): its pure-error sd, degrees of freedom and the copies it needs.
+
+    A further test's runs of ``table`` are made on its rig here (the fit reuses them).
+    """
+    study = ctx.study
+    responses = {study.all_tests[0].name: [o.response for o in outcomes]}
+    if study.tests:
+        responses.update(responses_on_tests(ctx, STAGE, _points(ctx, factors, table)))
+    coded = table[coded_columns].to_numpy()
+    out = {}
+    for name, values in responses.items():
+        sd, df = pooled_pure_error_sd(values, coded)
+        if sd is None:
+            raise CampaignError("rsm: [rsm] se_target_deg needs replicated runs to estimate the pure error from")
+        out[name] = {"pure_error_sd": sd, "pure_error_df": df,
+                     "replicates_needed": replicates_for_standard_error(sd, study.rsm.se_target_deg)}
+    return out
 
 
 def _replication_reason(record: dict[str, Any], first: int) -> str:
@@ -125,8 +152,9 @@ def _replication_reason(record: dict[str, Any], first: int) -> str:
            if record["replicates"] > first else f"the design ran {first} times, as asked")
     result = ("reached" if record["reached"] else
               f"not reached within max_replicates = {record['max_replicates']} ({record['replicates_needed']} needed)")
+    of = f" on {record['test']}, the test that needs the most copies," if "test" in record else ""
     return (f"; standard error of a setting's mean asked ≤ {record['se_target_deg']:g}: pure-error sd "
-            f"{record['pure_error_sd']:.3g} per run ({record['pure_error_df']} df), {ran}, "
+            f"{record['pure_error_sd']:.3g} per run{of} ({record['pure_error_df']} df), {ran}, "
             f"standard error {record['se_deg']:.3g}: {result}")
 
 
