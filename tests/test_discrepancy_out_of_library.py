@@ -95,10 +95,23 @@ def test_out_of_library_case_ends_with_no_candidate_explains_it(denser):
 
 @pytest.mark.parametrize("seed", [2, 3])
 def test_other_noise_draws_name_no_candidate_either(tmp_path, seed):
-    """Other noise draws put another candidate nearest (wall friction, cohesion): none is named."""
+    """Other noise draws put other candidates nearest: none is named. Seed 2's cohesion and polydispersity
+    each lower the chi-square significantly (157.6 -> 121.3 and -> 119.3) but the held-out lift's z RMSE grows
+    1.16 -> 5.65 and -> 5.06, so neither is confirmed; the base is rejected, so the verdict still says that no
+    candidate explains it, with each one's drop and why it does not count."""
     d = run(tmp_path, "denser", DENSER, seed=seed)
-    assert d.chosen_name is None and d.to_dict()["verdict"].startswith("No candidate explains it")
-    assert any(c["confirmed"] and not c["explains_residual"] for c in d.confirmations)
+    data = d.to_dict()
+    text = data["verdict"]
+    assert d.chosen_name is None and data["verdict_kind"] == "not_explained"
+    assert text.startswith("No candidate explains it: the base model disagrees with the data beyond noise")
+    assert d.confirmations and not any(c["confirmed"] and c["explains_residual"] for c in d.confirmations)
+    if any(c["confirmed"] for c in d.confirmations):   # seed 3: confirmed, but leaving a lack of fit
+        assert "so it is not named" in text
+        return
+    for c in d.confirmations:
+        assert f"with {c['effect']} the chi-square falls {c['chi2_before']:.4g} -> {c['chi2_after']:.4g}" in text
+        assert c["reason"] == "the error at the held-out conditions grew beyond noise"
+        assert f"z RMSE {c['held_out_z_rmse_before']:.2f} -> {c['held_out_z_rmse_after']:.2f}" in text
 
 
 def test_a_library_effect_as_strong_is_still_named(tmp_path, denser):

@@ -156,6 +156,16 @@ def _pattern(trends: list[dict], worst: dict | None) -> str:
             f"{worst['observable']} (z = {worst['z']:.2f})")
 
 
+def _second_look(confirmation: dict) -> str:
+    """" It was short of significance in the screening; ..." for a candidate recalibrated as the second look."""
+    if confirmation.get("screening_significant", True):
+        return ""
+    return (f" It was short of significance in the linear screening, but the base is rejected, so the first-ranked "
+            f"candidate was recalibrated all the same, its chi-square drop judged at alpha / candidates tested "
+            f"= {confirmation['confirm_alpha']:.2g} (a base re-tuned to stand in for an effect can hide its linear "
+            "signature).")
+
+
 def _not_explained(diagnosis: Diagnosis, lof_text: str) -> str:
     """The verdict when the recalibrated contenders leave a significant lack of fit."""
     partial = sorted((c for c in diagnosis.confirmations if c["confirmed"]), key=lambda c: c["chi2_after"])
@@ -178,6 +188,27 @@ def _not_explained(diagnosis: Diagnosis, lof_text: str) -> str:
             f"model's), or measure where it would differ from {best['effect']}.")
 
 
+def _none_confirmed(diagnosis: Diagnosis, lof_text: str) -> str:
+    """The verdict when the base is rejected and no recalibrated candidate is confirmed: each one's
+    chi-square drop and why it does not count."""
+    significant = [t for t in diagnosis.analysis.trends if t["p_value"] < diagnosis.case.options.alpha]
+    first = diagnosis.confirmations[0]
+    screened = first.get("screening_significant", True)
+    screening = (f"the screening favoured {', '.join(c['effect'] for c in diagnosis.confirmations)}" if screened else
+                 f"no candidate is significant in the screening.{_second_look(first)}")
+    tried = []
+    for c in diagnosis.confirmations:
+        held = (f"the error at the held-out conditions grew beyond noise (z RMSE {c['held_out_z_rmse_before']:.2f} "
+                f"-> {c['held_out_z_rmse_after']:.2f})" if c.get("reason", "").startswith("the error at the held-out")
+                else f"the drop is not significant at {c.get('confirm_alpha', diagnosis.case.options.alpha):.2g}")
+        tried.append(f"with {c['effect']} the chi-square falls {c['chi2_before']:.4g} -> {c['chi2_after']:.4g} "
+                     f"(p = {c['p_value']:.2g}, {100 * c['fraction_explained']:.0f} %) but {held}")
+    return (f"No candidate explains it: the base model disagrees with the data beyond noise ({lof_text}), and "
+            f"{screening}{': ' if screened else ' '}{'; '.join(tried)}; so none is named: the missing effect is not in "
+            f"the library or these conditions cannot tell it from re-tuning the base factors. What the residual "
+            f"shows: {_pattern(significant, None)}.")
+
+
 def assess(diagnosis: Diagnosis) -> tuple[str, str]:
     """The verdict's kind (one of :data:`VERDICT_KINDS`) and its paragraph: the named effect with its
     evidence, or why none is named."""
@@ -196,12 +227,13 @@ def assess(diagnosis: Diagnosis) -> tuple[str, str]:
             f"AIC within 2), but not the held-out conditions (z RMSE {c['held_out_z_rmse_after']:.2f})."
             if c["effect"] in tied and c.get("held_out_z_rmse_after") is not None else
             f" {c['effect']} was also confirmed but fits worse (chi2 {c['chi2_after']:.4g})." for c in others)
+        chosen = next(c for c in diagnosis.confirmations if c["effect"] == diagnosis.chosen.name)
         return "named", (
                 f"Missing effect: {diagnosis.chosen.name} ({diagnosis.chosen.meaning}). Base model: {lof_text}. "
                 f"Screening: delta-AIC = {row['delta_aic']:.1f}, Holm-adjusted p = {row['p_holm']:.2g}, it explains "
                 f"{100 * row['fraction_explained']:.0f} % of the residual chi-square beyond re-tuning the base "
-                f"factors; fitted {strength}. Confirmed by recalibration: standardised RMSE over all conditions "
-                f"{before:.2f} -> {after:.2f}.{also}")
+                f"factors; fitted {strength}.{_second_look(chosen)} Confirmed by recalibration: standardised RMSE "
+                f"over all conditions {before:.2f} -> {after:.2f}.{also}")
     base = diagnosis.base
     fits = lof.get("p_value") is not None and lof["p_value"] >= diagnosis.case.options.alpha
     if not getattr(base, "converged", True) and fits and not diagnosis.confirmations:
@@ -222,6 +254,9 @@ def assess(diagnosis: Diagnosis) -> tuple[str, str]:
     if any(c["confirmed"] for c in diagnosis.confirmations):  # confirmed, but each leaves a significant lack of fit
         return "not_explained", _not_explained(diagnosis, lof_text)
     tried = [c["effect"] for c in diagnosis.confirmations]
+    rejected = lof.get("p_value") is not None and lof["p_value"] < diagnosis.case.options.alpha
+    if tried and rejected:
+        return "not_explained", _none_confirmed(diagnosis, lof_text)
     if tried:
         return "not_confirmed", (
                 f"No effect named: the screening favoured {', '.join(tried)}, but recalibrating with it did not "

@@ -27,7 +27,8 @@
    conditions, the lowest AIC). Its gap before and after is reported. When confirmed
    candidates only explain part, none is named: the verdict says no candidate explains it,
    with the best one's evidence and the residual trends it leaves (what to look for outside
-   the library).
+   the library). When none is significant in the screening but the base is rejected, the
+   first-ranked one is recalibrated as a second look (:func:`_confirm`).
 
 The result is a :class:`calib.discrepancy.diagnosis.Diagnosis`. The workflow reads
 ``case.toml``, ``measured.csv`` and ``profile.csv`` only (never ``truth.json``).
@@ -154,10 +155,32 @@ def _unconfirmed_reason(base, held_ok: bool) -> str:
     return "" if held_ok else "the error at the held-out conditions grew beyond noise"
 
 
-def _confirm(case, model, measured, ranking, by_name, base, train, held, seeds, sigma_all, table_before):
+def _contenders(case, ranking, base, lof_before: Mapping) -> tuple[list[dict], float, bool]:
+    """The candidates to recalibrate, the alpha their chi-square drop is judged at, and whether they are
+    the screening's significant ones (else the second look: see :func:`_confirm`)."""
+    alpha = case.options.alpha
+    significant = [r for r in ranking["candidates"] if r.get("significant")]
+    if significant:
+        return significant, alpha, True
+    tested = [r for r in ranking["candidates"] if r.get("testable")]
+    rejected = lof_before.get("p_value") is not None and lof_before["p_value"] < alpha
+    if rejected and base.converged and tested and tested[0]["delta_aic"] > 0:
+        return tested[:1], alpha / len(tested), False
+    return [], alpha, True
+
+
+def _confirm(case, model, measured, ranking, by_name, base, train, held, seeds, sigma_all, table_before,
+             lof_before: Mapping):
     """Recalibrate the contenders: the best significant candidate and those within
     :data:`AMBIGUITY_DAIC` of it (more while none is confirmed and explains the residual), at most
     :data:`MAX_CONFIRMATIONS`.
+
+    The second look: when the base is rejected (significant lack of fit) and converged but no
+    candidate is significant in the screening, the first-ranked one (positive delta-AIC) is
+    recalibrated all the same, its drop judged at alpha over the number of candidates tested
+    (Bonferroni, as Holm's first step). The screening is linear about the base, and a base that
+    re-tuned itself to stand in for the effect (rolling friction at its bound for elongated
+    particles) can leave the effect's linear signature small where its nonlinear fit is not.
 
     A contender is confirmed when its recalibrated chi-square drop is significant (chi-square
     with k dof, below alpha, and positive delta-AIC) and, with held-out conditions, its
@@ -166,7 +189,7 @@ def _confirm(case, model, measured, ranking, by_name, base, train, held, seeds, 
     the base's optimisation (docs/discrepancy.md, "Guarding the verdict"), so nothing is confirmed and the reason says
     so.
     """
-    significant = [r for r in ranking["candidates"] if r.get("significant")]
+    significant, alpha, screened = _contenders(case, ranking, base, lof_before)
     confirmations, tables = [], {}
     held_before = _held_out_z_rmse(table_before)
     for index, row in enumerate(significant[:MAX_CONFIRMATIONS]):
@@ -189,7 +212,8 @@ def _confirm(case, model, measured, ranking, by_name, base, train, held, seeds, 
             "recalibration_converged": recal.converged, "chi2_after": recal.chi2, "delta_chi2": drop,
             "p_value": p_value, "aic_after": recal.chi2 + 2 * (len(base.params) + k),
             "held_out_z_rmse_before": held_before, "held_out_z_rmse_after": held_after,
-            "confirmed": bool(p_value < case.options.alpha and drop - 2 * k > 0 and held_ok and base.converged),
+            "confirm_alpha": alpha, "screening_significant": screened,
+            "confirmed": bool(p_value < alpha and drop - 2 * k > 0 and held_ok and base.converged),
             "reason": _unconfirmed_reason(base, held_ok),
             "fraction_explained": drop / base.chi2 if base.chi2 > 0 else 0.0,
             "lack_of_fit_after": lof_after,
@@ -269,7 +293,7 @@ def diagnose(case: Case, model: ConditionModel, *, measured: MeasuredData | None
     ranking["skipped"] = skipped
 
     confirmations, tables = _confirm(case, cached, measured, ranking, by_name, base, train, held, seeds, sigma_all,
-                                     analysis.table)
+                                     analysis.table, analysis.lack_of_fit)
     best = choose(confirmations)
     chosen = by_name[best["effect"]] if best else None
     after = tables[best["effect"]] if best else None
