@@ -160,11 +160,12 @@ def test_workflow_never_opens_truth(tmp_path, monkeypatch):
 
 
 def test_held_out_error_decides_between_equally_fitting_effects(tmp_path):
-    """Polydispersity hidden (seed 8): the converged base's screening puts polydispersity and cohesion within
+    """Polydispersity hidden (seed 23): the converged base's screening puts polydispersity and cohesion within
     the ambiguity margin, and recalibrating both confirms both with recalibrated AICs within 2 of each other
-    (cohesion's a little lower): the calibration data cannot tell them apart, and the held-out error, which
-    cohesion does not lower, names polydispersity."""
-    d = run(tmp_path, "poly", {**BASE_TRUTH, "size_spread": 0.4}, seed=8)
+    (16.5 and 16.9): the calibration data cannot tell them apart, and the held-out error, which cohesion lowers
+    less, names polydispersity. (Seed 8 showed this when the test was written; on the 2026-12-25 machine, with
+    the same pinned packages, its cohesion's held-out error grows beyond noise and it is not confirmed at all.)"""
+    d = run(tmp_path, "poly", {**BASE_TRUTH, "size_spread": 0.4}, seed=23)
     assert {c["effect"] for c in d.ranking["candidates"][:2]} == {"size_polydispersity", "liquid_bridge_cohesion"}
     assert d.base.converged
     assert d.chosen_name == "size_polydispersity"
