@@ -178,7 +178,8 @@ def _not_explained(diagnosis: Diagnosis, lof_text: str) -> str:
     return (f"No candidate explains it: the base model disagrees with the data beyond noise ({lof_text}), and none of "
             f"the library's effects accounts for the disagreement. The best, {best['effect']}, is ranked {row['rank']} "
             f"in the screening (delta-AIC = {row['delta_aic']:.1f}, Holm-adjusted p = {row['p_holm']:.2g}, "
-            f"{100 * row['fraction_explained']:.0f} % beyond re-tuning the base factors) and recalibrating with it "
+            f"{100 * row['fraction_explained']:.0f} % beyond re-tuning the base factors).{_second_look(best)} "
+            f"Recalibrating with it "
             f"lowers the chi-square {best['chi2_before']:.4g} -> {best['chi2_after']:.4g} (p = {best['p_value']:.2g}): "
             f"it explains {100 * best['fraction_explained']:.0f} % but leaves a significant lack of fit "
             f"(chi2 = {left['chi2']:.4g} on {left['dof']} dof, p = {left['p_value']:.2g}), "
@@ -203,8 +204,10 @@ def _none_confirmed(diagnosis: Diagnosis, lof_text: str) -> str:
                 else f"the drop is not significant at {c.get('confirm_alpha', diagnosis.case.options.alpha):.2g}")
         tried.append(f"with {c['effect']} the chi-square falls {c['chi2_before']:.4g} -> {c['chi2_after']:.4g} "
                      f"(p = {c['p_value']:.2g}, {100 * c['fraction_explained']:.0f} %) but {held}")
+    joined = "; ".join(tried)
     return (f"No candidate explains it: the base model disagrees with the data beyond noise ({lof_text}), and "
-            f"{screening}{': ' if screened else ' '}{'; '.join(tried)}; so none is named: the missing effect is not in "
+            f"{screening}{': ' + joined if screened else ' ' + joined[0].upper() + joined[1:]}; so none is named: "
+            f"the missing effect is not in "
             f"the library or these conditions cannot tell it from re-tuning the base factors. What the residual "
             f"shows: {_pattern(significant, None)}.")
 
