@@ -110,14 +110,18 @@ def test_a_second_look_that_explains_only_part_names_nothing(tmp_path, blind_scr
 
 def test_a_second_look_whose_drop_is_not_significant_names_nothing(tmp_path, blind_screening):
     """The elongation case's ending (chi-square 24.12 -> 23.73, p = 0.53 against alpha / 3): with the drop made as
-    small, the verdict says that no candidate explains it, the drop, and the level it was judged at."""
+    small and a parameter's finite differences unresolved (as there: static and rolling friction), the verdict says
+    that no candidate explains it, the drop, the level it was judged at and what would resolve the slopes."""
     d = denser_with_wall_friction_only(tmp_path)
     (c,) = d.confirmations
     small = {**c, "confirmed": False, "chi2_after": c["chi2_before"] - 0.39, "delta_chi2": 0.39, "p_value": 0.53,
-             "fraction_explained": 0.39 / c["chi2_before"], "reason": ""}
+             "fraction_explained": 0.39 / c["chi2_before"], "reason": "",
+             "calibration": {**c["calibration"], "unresolved": ["static_friction"]}}
     text = replace(d, confirmations=[small]).to_dict()["verdict"]
     assert text.startswith("No candidate explains it: the base model disagrees with the data beyond noise")
     assert "no candidate is significant in the screening. It was short of significance" in text
     assert (f"With wall_friction the chi-square falls {c['chi2_before']:.4g} -> {c['chi2_before'] - 0.39:.4g} "
-            "(p = 0.53, 0 %) but the drop is not significant at 0.005; so none is named") in text
+            "(p = 0.53, 0 %) but the drop is not significant at 0.005, and its finite differences in "
+            "static_friction stayed inside the simulation noise (more seeds per point would resolve them); "
+            "so none is named") in text
     assert "the dynamic_angle_deg residual falls with drum_speed_rpm" in text

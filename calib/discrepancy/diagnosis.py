@@ -202,8 +202,11 @@ def _none_confirmed(diagnosis: Diagnosis, lof_text: str) -> str:
         held = (f"the error at the held-out conditions grew beyond noise (z RMSE {c['held_out_z_rmse_before']:.2f} "
                 f"-> {c['held_out_z_rmse_after']:.2f})" if c.get("reason", "").startswith("the error at the held-out")
                 else f"the drop is not significant at {c.get('confirm_alpha', diagnosis.case.options.alpha):.2g}")
+        unresolved = c.get("calibration", {}).get("unresolved", [])
+        noise = (f", and its finite differences in {', '.join(unresolved)} stayed inside the simulation noise "
+                 "(more seeds per point would resolve them)" if unresolved else "")
         tried.append(f"with {c['effect']} the chi-square falls {c['chi2_before']:.4g} -> {c['chi2_after']:.4g} "
-                     f"(p = {c['p_value']:.2g}, {100 * c['fraction_explained']:.0f} %) but {held}")
+                     f"(p = {c['p_value']:.2g}, {100 * c['fraction_explained']:.0f} %) but {held}{noise}")
     joined = "; ".join(tried)
     return (f"No candidate explains it: the base model disagrees with the data beyond noise ({lof_text}), and "
             f"{screening}{': ' + joined if screened else ' ' + joined[0].upper() + joined[1:]}; so none is named: "
