@@ -156,7 +156,7 @@ def _generator():
 
 
 def test_the_yade_poured_case_resolves_without_yade(tmp_path):
-    """data/hidden_effect/generate.py's out-of-library case (not generated: it needs YADE): every truth run
+    """data/hidden_effect/generate.py's out-of-library case (its data in data/hidden_effect/poured): every truth run
     resolves with a poured lift from its condition's height; the base model of its case.toml resolves the
     same lifts as a settled column (the height reaches it and changes nothing it simulates) and the drums
     without either key."""
