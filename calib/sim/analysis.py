@@ -24,6 +24,9 @@ __all__ = ["rig_figures", "load_particles", "ANGLE_RIGS"]
 ANGLE_RIGS = ("cylinder_lift", "funnel", "drum")
 #: a drum run that lost more than this fraction of its particles (they left the drum) is flagged
 DRUM_LOST_WARN_FRACTION = 0.01
+#: a clogged funnel whose pile holds at least this share of the mass is measured all the same (with a
+#: warning): a few rods wedged over the outlet after the rest has run out leave the pile the test makes
+FUNNEL_CLOG_MEASURED_FRACTION = 0.98
 
 
 def load_particles(run: RunResult) -> dict[str, np.ndarray]:
@@ -150,7 +153,8 @@ RESPONSES: dict[str, tuple[str, ...]] = {
 
 
 def funnel_figures(run: RunResult) -> dict[str, Any]:
-    """Angle of the pile under the funnel (both flanks); a clogged funnel gives no angle.
+    """Angle of the pile under the funnel (both flanks); a clogged funnel gives no angle unless its
+    pile holds :data:`FUNNEL_CLOG_MEASURED_FRACTION` of the mass.
 
     ``repose_angle_deg`` is calib.measure's radial surface profile (both flanks): particles
     falling from the funnel scatter over the plate, and the profile's upper percentile per
@@ -174,11 +178,17 @@ def funnel_figures(run: RunResult) -> dict[str, Any]:
         "warnings": [],
     }
     if m["clogged"]:
+        held = 1.0 - m["discharged_mass_fraction"]
+        if m["discharged_mass_fraction"] < FUNNEL_CLOG_MEASURED_FRACTION:
+            out["warnings"].append(
+                f"the funnel clogged: {m['particles_in_funnel']} particles stayed in it ({100 * held:.1f} % of the "
+                f"mass; outlet / particle size {m['outlet_to_particle_size']:.2f}); no angle is measured"
+            )
+            return out
         out["warnings"].append(
-            f"the funnel clogged: {m['particles_in_funnel']} particles stayed in it "
-            f"(outlet / particle size {m['outlet_to_particle_size']:.2f}); no angle is measured"
+            f"the funnel clogged at the end: {m['particles_in_funnel']} particles ({100 * held:.2f} % of the mass) "
+            f"stayed wedged in it; the pile below holds the rest and is measured"
         )
-        return out
     if m["heap_reached_outlet"]:
         out["warnings"].append("the heap reached the outlet and stopped the discharge (a fixed-height cone)")
     if run.result["stop_reason"] == "time_limit":
