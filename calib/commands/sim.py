@@ -24,7 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         description=(
             "Run one rig (cylinder_lift, drop, slide, roll, funnel, drum, bending) as 'yade -n -x' and print "
             "the measured figures: the angle of repose for angle rigs (for the drum the dynamic angle, with "
-            "its sd over time and the Froude number; a clogged funnel gives none), restitution / sliding "
+            "its sd over time and the Froude number; a funnel that clogs holding back more than 2 % of its "
+            "mass gives none), restitution / sliding "
             "onset / rolling deceleration for the micro-rigs, bending stiffness against beam theory and "
             "broken bonds for bending. A run whose valid result already exists in --out is reused. "
             "With --seeds the same parameters run once per seed (in parallel) and every figure is "
