@@ -22,6 +22,21 @@ def calib(*argv) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "calib", *map(str, argv)], capture_output=True, text=True, timeout=600)
 
 
+def run_chain_variant(folder: Path, name: str, sections: str, *, noise_sd_deg: float | None = None):
+    """The example study's materials and tests run by the papers' chain (its ``[stages]`` replaced by
+    ``sections``), as study ``name`` in ``folder``; the drum's noise set to ``noise_sd_deg`` if given.
+    Returns the output folder and the finished process."""
+    text = EXAMPLE.read_text().split("[stages]")[0].replace('"two_tests_fake"', f'"{name}"')
+    if noise_sd_deg is not None:
+        text = text.replace("fixed = { noise_sd_deg = 0.3 }", f"fixed = {{ noise_sd_deg = {noise_sd_deg} }}")
+    study = folder / f"{name}.toml"
+    study.write_text(text + sections)
+    out = folder / "out"
+    done = calib("run", study, "--out", out, "--workers", 1)
+    assert done.returncode == 0, done.stderr
+    return out, done
+
+
 @pytest.fixture(scope="module")
 def sequential(tmp_path_factory):
     """``python -m calib run`` on the example two-test study (the sequential method)."""
@@ -91,13 +106,8 @@ def test_the_report_shows_each_test_and_the_narrowing(sequential, tmp_path):
 @pytest.fixture(scope="module")
 def classic(tmp_path_factory):
     """The example two-test study run by the papers' chain (screening to validation)."""
-    folder = tmp_path_factory.mktemp("chain")
-    text = EXAMPLE.read_text().split("[stages]")[0].replace('"two_tests_fake"', '"two_tests_chain"')
-    study = folder / "chain.toml"
-    study.write_text(text + "[rsm]\ncenter_points = 3\n\n[validation]\nsolutions = 3\nrepeats = 3\n")
-    out = folder / "out"
-    done = calib("run", study, "--out", out, "--workers", 1)
-    assert done.returncode == 0, done.stderr
+    out, done = run_chain_variant(tmp_path_factory.mktemp("chain"), "two_tests_chain",
+                                  "[rsm]\ncenter_points = 3\n\n[validation]\nsolutions = 3\nrepeats = 3\n")
     return out, json.loads((out / "calibrated.json").read_text()), done.stdout
 
 
@@ -162,13 +172,9 @@ def test_the_chosen_solution_is_repeated_on_every_rig_until_each_interval_is_nar
     """With ``ci_half_width_deg`` the chosen solution is repeated on both rigs, a batch at a time, until the
     95 % interval of each test's mean is at most that wide (or max_repeats): both tests end with the same
     number of repeats, each within the width asked."""
-    text = EXAMPLE.read_text().split("[stages]")[0].replace('"two_tests_fake"', '"two_tests_precise"')
-    study = tmp_path / "precise.toml"
-    study.write_text(text + "[rsm]\ncenter_points = 3\n\n[validation]\nsolutions = 2\nrepeats = 2\n"
-                            "ci_half_width_deg = 0.45\nmax_repeats = 12\n")
-    out = tmp_path / "out"
-    done = calib("run", study, "--out", out, "--workers", 1)
-    assert done.returncode == 0, done.stderr
+    out, _ = run_chain_variant(tmp_path, "two_tests_precise",
+                               "[rsm]\ncenter_points = 3\n\n[validation]\nsolutions = 2\nrepeats = 2\n"
+                               "ci_half_width_deg = 0.45\nmax_repeats = 12\n")
     record = json.loads((out / "stages" / "validation" / "tests.json").read_text())
     rows = {row["name"]: row for row in record["tests"]}
     n = rows["fake_repose"]["n"]
@@ -183,14 +189,9 @@ def test_the_chosen_solution_is_repeated_on_every_rig_until_each_interval_is_nar
 def test_the_noisier_rig_sets_the_copies_of_the_design_for_precision(tmp_path):
     """With ``[rsm] se_target_deg`` each copy of the design runs on both rigs, each test's pure error comes
     from its own runs, and the noisier drum (sd 0.9 against the lift's 0.3) sets the copies run."""
-    text = EXAMPLE.read_text().split("[stages]")[0].replace('"two_tests_fake"', '"two_tests_replicated"')
-    text = text.replace("fixed = { noise_sd_deg = 0.3 }", "fixed = { noise_sd_deg = 0.9 }")
-    study = tmp_path / "replicated.toml"
-    study.write_text(text + "[rsm]\ncenter_points = 1\nreplicates = 2\nse_target_deg = 0.45\nmax_replicates = 6\n\n"
-                            "[validation]\nsolutions = 1\nrepeats = 2\n")
-    out = tmp_path / "out"
-    done = calib("run", study, "--out", out, "--workers", 1)
-    assert done.returncode == 0, done.stderr
+    out, _ = run_chain_variant(tmp_path, "two_tests_replicated",
+                               "[rsm]\ncenter_points = 1\nreplicates = 2\nse_target_deg = 0.45\nmax_replicates = 6\n\n"
+                               "[validation]\nsolutions = 1\nrepeats = 2\n", noise_sd_deg=0.9)
     record = json.loads((out / "stages" / "rsm" / "decision.json").read_text())["replication"]
     by_test = record["by_test"]
     assert set(by_test) == {"fake_repose", "drum"} and record["test"] == "drum"
