@@ -130,7 +130,7 @@ def test_elongation_truth_is_within_the_rods_noise_of_the_base(diagnoses, cache)
     measured = load_measured(case.directory, case.variables)
     train = [c for c in measured.conditions if c.id not in case.held_out]
     seeds = [case.seed + i for i in range(case.model.seeds)]
-    needed = {c.id: [o for cid, o in measured.pairs([c.id]) if cid == c.id] for c in train}
+    needed = measured.observables_by_condition([c.id for c in train])
     truth = {**case.model.fixed, "static_friction": 0.6, "rolling_friction": 0.1,
              **_truth("elongation")["hidden_effect"]["parameters"]}
     base_point = {**case.model.fixed, **d.base.params}

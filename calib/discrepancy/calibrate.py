@@ -185,9 +185,7 @@ def calibrate(model: ConditionModel, ranges: Sequence[ParameterRange], fixed: Ma
     """
     ids = [c.id for c in conditions]
     pairs = tuple(measured.pairs(ids))
-    needed: dict[str, list[str]] = {}
-    for c, o in pairs:
-        needed.setdefault(c, []).append(o)
+    needed = measured.observables_by_condition(ids)
     target = np.array([measured.mean(c, o) for c, o in pairs])
     coded = np.array([(r.start - r.low) / r.span for r in ranges])
     fd = np.array([float((fd_steps or {}).get(r.name, fd_step)) for r in ranges])

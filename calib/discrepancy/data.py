@@ -69,6 +69,14 @@ class MeasuredData:
         return [(c, o) for c, o in zip(self.summary["condition"], self.summary["observable"], strict=True)
                 if keep is None or c in keep]
 
+    def observables_by_condition(self, condition_ids: Sequence[str]) -> dict[str, list[str]]:
+        """The observables measured at each of these conditions, in :meth:`pairs` order (what a
+        prediction of them must produce)."""
+        out: dict[str, list[str]] = {}
+        for c, o in self.pairs(condition_ids):
+            out.setdefault(c, []).append(o)
+        return out
+
     def mean(self, condition_id: str, observable: str) -> float:
         return float(self._row(condition_id, observable)["mean"])
 

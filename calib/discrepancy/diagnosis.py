@@ -29,6 +29,8 @@ DIAGNOSIS_SCHEMA_VERSION = 2
 #: what a verdict says (:func:`assess`): an effect named; nothing missing; the base calibration not
 #: converged; contenders not confirmed by recalibration; no candidate explains the residual
 VERDICT_KINDS = ("named", "nothing_missing", "base_not_converged", "not_confirmed", "not_explained")
+#: a confirmation's ``reason`` when its held-out error grew beyond noise (calib.discrepancy.workflow)
+HELD_OUT_GREW = "the error at the held-out conditions grew beyond noise"
 
 
 def _plain(value: Any) -> Any:
@@ -156,6 +158,11 @@ def _pattern(trends: list[dict], worst: dict | None) -> str:
             f"{worst['observable']} (z = {worst['z']:.2f})")
 
 
+def _significant_trends(diagnosis: Diagnosis) -> list[dict]:
+    """The base's residual trends significant at the case's alpha."""
+    return [t for t in diagnosis.analysis.trends if t["p_value"] < diagnosis.case.options.alpha]
+
+
 def _second_look(confirmation: dict) -> str:
     """" It was short of significance in the screening; ..." for a candidate recalibrated as the second look."""
     if confirmation.get("screening_significant", True):
@@ -174,7 +181,7 @@ def _not_explained(diagnosis: Diagnosis, lof_text: str) -> str:
     left = best["lack_of_fit_after"]
     others = "".join(f" {c['effect']} explains {100 * c['fraction_explained']:.0f} % and leaves a lack of fit too "
                      f"(p = {c['lack_of_fit_after']['p_value']:.2g})." for c in partial[1:])
-    significant = [t for t in diagnosis.analysis.trends if t["p_value"] < diagnosis.case.options.alpha]
+    significant = _significant_trends(diagnosis)
     return (f"No candidate explains it: the base model disagrees with the data beyond noise ({lof_text}), and none of "
             f"the library's effects accounts for the disagreement. The best, {best['effect']}, is ranked {row['rank']} "
             f"in the screening (delta-AIC = {row['delta_aic']:.1f}, Holm-adjusted p = {row['p_holm']:.2g}, "
@@ -192,15 +199,15 @@ def _not_explained(diagnosis: Diagnosis, lof_text: str) -> str:
 def _none_confirmed(diagnosis: Diagnosis, lof_text: str) -> str:
     """The verdict when the base is rejected and no recalibrated candidate is confirmed: each one's
     chi-square drop and why it does not count."""
-    significant = [t for t in diagnosis.analysis.trends if t["p_value"] < diagnosis.case.options.alpha]
+    significant = _significant_trends(diagnosis)
     first = diagnosis.confirmations[0]
     screened = first.get("screening_significant", True)
     screening = (f"the screening favoured {', '.join(c['effect'] for c in diagnosis.confirmations)}" if screened else
                  f"no candidate is significant in the screening.{_second_look(first)}")
     tried = []
     for c in diagnosis.confirmations:
-        held = (f"the error at the held-out conditions grew beyond noise (z RMSE {c['held_out_z_rmse_before']:.2f} "
-                f"-> {c['held_out_z_rmse_after']:.2f})" if c.get("reason", "").startswith("the error at the held-out")
+        held = (f"{HELD_OUT_GREW} (z RMSE {c['held_out_z_rmse_before']:.2f} "
+                f"-> {c['held_out_z_rmse_after']:.2f})" if c.get("reason") == HELD_OUT_GREW
                 else f"the drop is not significant at {c.get('confirm_alpha', diagnosis.case.options.alpha):.2g}")
         unresolved = c.get("calibration", {}).get("unresolved", [])
         noise = (f", and its finite differences in {', '.join(unresolved)} stayed inside the simulation noise "
@@ -267,8 +274,8 @@ def assess(diagnosis: Diagnosis) -> tuple[str, str]:
         return "not_confirmed", (
                 f"No effect named: the screening favoured {', '.join(tried)}, but recalibrating with it did not "
                 f"lower the chi-square significantly without a larger held-out error ({lof_text}).")
-    if lof.get("p_value") is not None and lof["p_value"] < diagnosis.case.options.alpha:
-        significant = [t for t in diagnosis.analysis.trends if t["p_value"] < diagnosis.case.options.alpha]
+    if rejected:
+        significant = _significant_trends(diagnosis)
         ranked = [r for r in diagnosis.ranking.get("candidates", []) if r.get("testable")]
         best = (f" (the best in the screening, {ranked[0]['effect']}, explains "
                 f"{100 * ranked[0]['fraction_explained']:.0f} % "

@@ -50,7 +50,7 @@ from calib.discrepancy.calibrate import (
 )
 from calib.discrepancy.case import Case
 from calib.discrepancy.data import MeasuredData, load_measured
-from calib.discrepancy.diagnosis import Diagnosis
+from calib.discrepancy.diagnosis import HELD_OUT_GREW, Diagnosis
 from calib.discrepancy.effects import EFFECTS, Effect, base_model_values
 from calib.discrepancy.evaluate import CachedModel, Prediction, predict
 from calib.discrepancy.gap import gap_summary
@@ -107,9 +107,9 @@ def _material_params(case: Case) -> dict:
 
 def _full_prediction(model: ConditionModel, point: Mapping[str, float], train: Prediction, measured: MeasuredData,
                      held_out: list, seeds: list[int]) -> Prediction:
-    needed = {c.id: [o for cid, o in measured.pairs([c.id]) if cid == c.id] for c in held_out}
     if not held_out:
         return train
+    needed = measured.observables_by_condition([c.id for c in held_out])
     extra = predict(model, [point], held_out, seeds, needed)[0]
     return Prediction(dict(point), {**train.mean, **extra.mean}, {**train.standard_error, **extra.standard_error},
                       train.seeds)
@@ -152,7 +152,7 @@ def _unconfirmed_reason(base, held_ok: bool) -> str:
     if not base.converged:
         return (f"the base calibration did not converge in {len(base.history)} iterations ({base.stop_reason}), so "
                 f"the chi-square drop may be the base's unfinished optimisation, not the effect: {base.remedy}")
-    return "" if held_ok else "the error at the held-out conditions grew beyond noise"
+    return "" if held_ok else HELD_OUT_GREW
 
 
 def _contenders(case, ranking, base, lof_before: Mapping) -> tuple[list[dict], float, bool]:
@@ -189,11 +189,11 @@ def _confirm(case, model, measured, ranking, by_name, base, train, held, seeds, 
     the base's optimisation (docs/discrepancy.md, "Guarding the verdict"), so nothing is confirmed and the reason says
     so.
     """
-    significant, alpha, screened = _contenders(case, ranking, base, lof_before)
+    contenders, alpha, screened = _contenders(case, ranking, base, lof_before)
     confirmations, tables = [], {}
     held_before = _held_out_z_rmse(table_before)
-    for index, row in enumerate(significant[:MAX_CONFIRMATIONS]):
-        ambiguous = row["delta_aic"] >= significant[0]["delta_aic"] - AMBIGUITY_DAIC
+    for index, row in enumerate(contenders[:MAX_CONFIRMATIONS]):
+        ambiguous = row["delta_aic"] >= contenders[0]["delta_aic"] - AMBIGUITY_DAIC
         if index > 0 and not ambiguous and any(c["confirmed"] and c["explains_residual"] for c in confirmations):
             break
         effect = by_name[row["effect"]]
