@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from pile_helpers import cone
 
 from calib.sim.analysis import FUNNEL_CLOG_MEASURED_FRACTION, funnel_figures
 from calib.sim.runner import RunResult
@@ -17,13 +18,10 @@ SPHERE_M = 0.001
 
 def _funnel_run(tmp_path, discharged_fraction: float, in_funnel: int) -> RunResult:
     """A 30-degree cone of 1 mm spheres on the plate and ``in_funnel`` spheres above the outlet."""
-    rng = np.random.default_rng(5)
-    xy = rng.uniform(-0.05, 0.05, (20000, 2))
-    d = np.hypot(*xy.T)
-    xy, d = xy[d < 0.05], d[d < 0.05]
-    z = rng.uniform(0, 1, len(d)) * (0.05 - d) * np.tan(np.radians(30.0)) + SPHERE_M
+    pile, _ = cone(30.0, n=20000, radius=0.05, rng=5, r_sphere=SPHERE_M)
+    rng = np.random.default_rng(6)
     above = np.column_stack([rng.uniform(-0.005, 0.005, (in_funnel, 2)), np.full(in_funnel, OUTLET_Z_M + 0.01)])
-    positions = np.vstack([np.column_stack([xy, z]), above])
+    positions = np.vstack([pile, above])
     np.savez(tmp_path / "particles.npz", positions=positions, radii=np.full(len(positions), SPHERE_M),
              clump_ids=np.full(len(positions), -1), material_ids=np.zeros(len(positions), dtype=np.int64))
     metrics = {"clogged": True, "heap_reached_outlet": False, "discharged_mass_fraction": discharged_fraction,

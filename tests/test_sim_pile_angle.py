@@ -4,19 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from pile_helpers import cone
 
 from calib.errors import MeasureError
 from calib.sim.pile_angle import silhouette_angle
-
-
-def cone(angle_deg, n=30000, radius=0.1, rng=None, r_sphere=0.002):
-    rng = np.random.default_rng(rng)
-    xy = rng.uniform(-radius, radius, (n, 2))
-    d = np.hypot(*xy.T)
-    xy = xy[d < radius]
-    d = d[d < radius]
-    z = rng.uniform(0, 1, len(d)) * (radius - d) * np.tan(np.radians(angle_deg))
-    return np.column_stack([xy, z + r_sphere]), np.full(len(d), r_sphere)
 
 
 @pytest.mark.parametrize("angle", [20.0, 31.07, 45.0])
