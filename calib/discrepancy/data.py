@@ -86,6 +86,12 @@ class MeasuredData:
             return float(self.pooled_sd[observable])
         return float(self.scatter[(condition_id, observable)]["sd"])
 
+    def replicate_dof(self, condition_id: str, observable: str) -> int:
+        """The degrees of freedom of :meth:`replicate_sd` (its own replicates', or its pool's)."""
+        if self.scatter is None:
+            return int(self.pooled_dof[observable])
+        return int(self.scatter[(condition_id, observable)]["dof"])
+
     def type_sd(self, condition_id: str, observable: str) -> float:
         """The pooled replicate sd of this condition's test type (rig, observable), noisier conditions left out."""
         if self.scatter is None:

@@ -54,6 +54,7 @@ from calib.discrepancy.diagnosis import HELD_OUT_GREW, Diagnosis
 from calib.discrepancy.effects import EFFECTS, Effect, base_model_values
 from calib.discrepancy.evaluate import CachedModel, Prediction, predict
 from calib.discrepancy.gap import gap_summary
+from calib.discrepancy.held_out import growth_limit, held_out_chi2, held_out_z_rmse, parameter_covariance
 from calib.discrepancy.model import ConditionModel, DiscrepancyError
 from calib.discrepancy.ranking import rank_candidates
 from calib.discrepancy.residuals import analyse_residuals, lack_of_fit, residual_table, trends
@@ -124,23 +125,29 @@ def _recalibrate(case: Case, model: ConditionModel, measured: MeasuredData, effe
     for p in effect.parameters:
         start = float(np.clip(row["strength"][p.name], p.low, p.high))
         ranges.append(ParameterRange(p.name, p.low, p.high, start))
-    return calibrate(model, ranges, case.model.fixed, measured, train, seeds,
-                     max_iterations=case.options.max_iterations,
-                     fd_step=case.options.fd_step, sigma=sigma)
+    recal = calibrate(model, ranges, case.model.fixed, measured, train, seeds,
+                      max_iterations=case.options.max_iterations, fd_step=case.options.fd_step, sigma=sigma)
+    return recal, ranges
 
 
-def _held_out_z_rmse(table) -> float | None:
-    rows = table[table["held_out"]]
-    return float(np.sqrt(np.mean(rows["z"] ** 2))) if len(rows) else None
-
-
-def _held_out_worse(table_before, table_after) -> bool:
-    """Whether the held-out chi-square grew by more than noise does (95 % of chi-square, n held-out pairs)."""
-    before, after = table_before[table_before["held_out"]], table_after[table_after["held_out"]]
-    if not len(before):
-        return False
-    growth = float(np.sum(after["z"] ** 2) - np.sum(before["z"] ** 2))
-    return growth > float(stats.chi2.isf(0.05, len(before)))
+def _held_out_check(case, model, measured, recal, ranges, held, seeds, full, table_before, table_after,
+                    decides: bool) -> dict:
+    """Whether the held-out chi-square grew beyond noise (:mod:`calib.discrepancy.held_out`); the
+    parameters' uncertainty is carried to the held-out conditions only when the plain test says it
+    grew and the answer ``decides`` the verdict (its runs are spent only then)."""
+    before, after = held_out_chi2(table_before), held_out_chi2(table_after)
+    check = {"held_out_chi2_before": before, "held_out_chi2_after": after,
+             "held_out_chi2_after_with_parameters": None, "held_out_growth_limit": growth_limit(table_before, measured)}
+    worse = bool(held) and after - before > check["held_out_growth_limit"]
+    if worse and decides:
+        rows = table_after[table_after["held_out"]]
+        pairs = list(zip(rows["condition"], rows["observable"], strict=True))
+        covariance = parameter_covariance(model, recal, ranges, case.model.fixed, held, seeds, full, pairs,
+                                          measured.observables_by_condition([c.id for c in held]))
+        check["held_out_chi2_after_with_parameters"] = held_out_chi2(table_after, covariance)
+        worse = check["held_out_chi2_after_with_parameters"] - before > check["held_out_growth_limit"]
+    check["held_ok"] = not worse
+    return check
 
 
 def _worst(table) -> dict:
@@ -184,28 +191,31 @@ def _confirm(case, model, measured, ranking, by_name, base, train, held, seeds, 
 
     A contender is confirmed when its recalibrated chi-square drop is significant (chi-square
     with k dof, below alpha, and positive delta-AIC) and, with held-out conditions, its
-    chi-square there has not grown by more than noise would (95 % point of chi-square), and
+    chi-square there has not grown by more than noise would (:mod:`calib.discrepancy.held_out`), and
     only against a converged base: from an unconverged one the drop partly measures finishing
     the base's optimisation (docs/discrepancy.md, "Guarding the verdict"), so nothing is confirmed and the reason says
     so.
     """
     contenders, alpha, screened = _contenders(case, ranking, base, lof_before)
     confirmations, tables = [], {}
-    held_before = _held_out_z_rmse(table_before)
+    held_before = held_out_z_rmse(table_before)
     for index, row in enumerate(contenders[:MAX_CONFIRMATIONS]):
         ambiguous = row["delta_aic"] >= contenders[0]["delta_aic"] - AMBIGUITY_DAIC
         if index > 0 and not ambiguous and any(c["confirmed"] and c["explains_residual"] for c in confirmations):
             break
         effect = by_name[row["effect"]]
-        recal = _recalibrate(case, model, measured, effect, row, base.params, train, seeds, base.sigma)
+        recal, ranges = _recalibrate(case, model, measured, effect, row, base.params, train, seeds, base.sigma)
         k = len(effect.parameters)
         drop = base.chi2 - recal.chi2
         p_value = float(stats.chi2.sf(max(drop, 0.0), k))
         point = {**case.model.fixed, **recal.params}
         full = _full_prediction(model, point, recal.prediction, measured, held, seeds)
         tables[effect.name] = residual_table(measured, full, sigma_all, case.held_out)
-        held_after = _held_out_z_rmse(tables[effect.name])
-        held_ok = not _held_out_worse(table_before, tables[effect.name])
+        held_after = held_out_z_rmse(tables[effect.name])
+        significant = p_value < alpha and drop - 2 * k > 0 and base.converged
+        check = _held_out_check(case, model, measured, recal, ranges, held, seeds, full, table_before,
+                                tables[effect.name], decides=significant)
+        held_ok = check.pop("held_ok")
         lof_after = lack_of_fit(tables[effect.name], measured, len(base.params) + k)
         confirmations.append({
             "effect": effect.name, "chi2_before": base.chi2, "base_converged": base.converged,
@@ -213,7 +223,7 @@ def _confirm(case, model, measured, ranking, by_name, base, train, held, seeds, 
             "p_value": p_value, "aic_after": recal.chi2 + 2 * (len(base.params) + k),
             "held_out_z_rmse_before": held_before, "held_out_z_rmse_after": held_after,
             "confirm_alpha": alpha, "screening_significant": screened,
-            "confirmed": bool(p_value < alpha and drop - 2 * k > 0 and held_ok and base.converged),
+            **check, "confirmed": bool(significant and held_ok),
             "reason": _unconfirmed_reason(base, held_ok),
             "fraction_explained": drop / base.chi2 if base.chi2 > 0 else 0.0,
             "lack_of_fit_after": lof_after,
