@@ -6,7 +6,9 @@
 A conical funnel (outlet diameter, cone angle, a short nozzle, its outlet at
 ``funnel_outlet_height_m`` above a steel plate) is filled with the material while a facet
 plug closes the outlet; the fill settles with numerical damping ("fast filling"), the plug
-is removed and the material discharges onto the plate. The run stops when
+is removed when the fill has come to rest (its kinetic energy below ``fill_settle_ke_ratio``·M·g·d,
+the material's own flow through the funnel then starts from rest as in the lab; quick opens
+it at a looser threshold) and the material discharges onto the plate. The run stops when
 
 - ``settled``: the funnel is empty and the pile's kinetic energy < ``settle_ke_ratio``·M·g·d;
 - ``clogged``: no particle has left the funnel for ``clog_time_s`` while material remains
@@ -121,7 +123,7 @@ def body():
 
     def fill_tick():
         ke = check()
-        calm = fill_calm.update(ke < p["settle_ke_ratio"] * e_ref and O.time > 0.05)
+        calm = fill_calm.update(ke < p["fill_settle_ke_ratio"] * e_ref and O.time > 0.05)
         return flags["stop"] or O.time >= p["fill_max_time_s"] or calm
 
     rc.run_until(fill_tick, chunk)

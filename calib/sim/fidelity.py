@@ -71,10 +71,13 @@ _PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         # keeps 6 of their 24 spheres and takes the step from the clumps' inertia
         # (timestep_basis clump, yade_scripts/timestep.py: 2.6x fewer steps, seed 1's angle
         # 8.45 -> 8.58 deg); fine keeps YADE's step as the reference
-        "quick": {"particle_count": 150, "cluster_spheres": 6, "stiffness_scale": 0.01, "timestep_fraction": 0.9,
+        # every preset fills 1 000 particles (0.55 g of the Leymus mixture): the smallest sample that
+        # piles (150 and 600 left a layer or a low heap; benchmarks/funnel_pile_size.py), the same at every
+        # fidelity (the pile's angle depends on the amount of material)
+        "quick": {"particle_count": 1000, "cluster_spheres": 6, "stiffness_scale": 0.01, "timestep_fraction": 0.9,
                   "timestep_basis": "clump"},
-        "default": {"particle_count": 300, "cluster_spheres": 12, "stiffness_scale": 0.03, "timestep_fraction": 0.5},
-        "fine": {"particle_count": 600, "cluster_spheres": 24, "stiffness_scale": 0.1, "timestep_fraction": 0.4},
+        "default": {"particle_count": 1000, "cluster_spheres": 12, "stiffness_scale": 0.03, "timestep_fraction": 0.5},
+        "fine": {"particle_count": 1000, "cluster_spheres": 24, "stiffness_scale": 0.1, "timestep_fraction": 0.4},
     },
     "drum": {
         # coarse graining keeps the drum, its speed (Froude number) and fill; the particles
