@@ -419,8 +419,9 @@ class Study:
             _need(names.count(test.name) == 1, f"{where} name",
                   f"{test.name!r} names two tests (the main test is named after its rig, {self.rig.name!r}): "
                   "give each test its own name")
-            _need(test.target.value is not None, f"{where} target.value", "missing (the measured value of this test)")
-            _need(test.target.sd is not None and test.target.sd > 0, f"{where} target.sd",
+            _need(test.target.value is not None or bool(test.target.photos), f"{where} target.value",
+                  "missing (the measured value of this test, or photos to measure it from)")
+            _need(bool(test.target.photos) or (test.target.sd is not None and test.target.sd > 0), f"{where} target.sd",
                   "missing or 0 (a study of several tests weighs each test by its measurement sd)")
             both = sorted(set(self.factor_names) & set(test.rig.fixed))
             _need(not both, f"{where} fixed", f"{', '.join(both)} is also a factor")
@@ -451,9 +452,14 @@ class Study:
         """Every factor at its hold value (the value of a factor a stage does not vary)."""
         return {f.name: f.hold for f in self.factors}
 
-    def with_target_value(self, value: float, sd: float | None) -> Study:
-        """The study with its target measured (from photographs)."""
-        return replace(self, target=replace(self.target, value=float(value), sd=sd, photos=self.target.photos))
+    def with_target_value(self, value: float, sd: float | None, test: str | None = None) -> Study:
+        """The study with a target measured (from photographs): the main one, or the ``[[tests]]`` entry named
+        ``test``."""
+        if test is None or test == self.rig.name:
+            return replace(self, target=replace(self.target, value=float(value), sd=sd))
+        tests = tuple(replace(t, target=replace(t.target, value=float(value), sd=sd)) if t.name == test else t
+                      for t in self.tests)
+        return replace(self, tests=tests)
 
     def to_dict(self) -> dict[str, Any]:
         """``study.json``: the study in the study-file layout, paths absolute, plus hashes."""

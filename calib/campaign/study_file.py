@@ -53,7 +53,7 @@ _KEYS = {
     "target": {"response": str, "value": float, "sd": float, "photos": list, "px_per_mm": float, "source": str},
     "factor": {"low": float, "high": float, "hold": float, "label": str},
     "test": {"name": str, "rig": dict, "fixed": dict, "target": dict},
-    "test_target": {"response": str, "value": float, "sd": float, "source": str},
+    "test_target": {"response": str, "value": float, "sd": float, "photos": list, "px_per_mm": float, "source": str},
 }
 
 
@@ -130,8 +130,22 @@ def _rig_table(table: Mapping, where: str) -> dict[str, Any]:
     return {"name": table["name"], "fidelity": fidelity, "timeout_s": table.get("timeout_s", 3600.0)}
 
 
-def _tests(doc: Mapping) -> tuple[s.TestSpec, ...]:
-    """The ``[[tests]]`` entries: each a name, a rig (name, fidelity, timeout_s), fixed params and a target."""
+def _photos(target: dict, base_dir: Path, where: str, hashes: dict[str, str], key: str) -> tuple[str, ...]:
+    """Pop a target's ``photos``: each resolved against the study's folder, there, and hashed into ``hashes``
+    (under ``photo:<key><file name>``)."""
+    photos = []
+    for i, photo in enumerate(target.pop("photos", [])):
+        path = _path(_typed(photo, str, f"{where}photos[{i}]"), base_dir, f"{where}photos[{i}]")
+        if not path.is_file():
+            raise StudyError(f"{where}photos[{i}]: {photo} does not exist (looked for {path})")
+        photos.append(str(path))
+        hashes[f"photo:{key}{path.name}"] = file_sha256(path)
+    return tuple(photos)
+
+
+def _tests(doc: Mapping, base_dir: Path, hashes: dict[str, str]) -> tuple[s.TestSpec, ...]:
+    """The ``[[tests]]`` entries: each a name, a rig (name, fidelity, timeout_s), fixed params and a target
+    (a value, or photographs hashed into ``hashes``)."""
     entries = doc.get("tests", [])
     if not isinstance(entries, list) or not all(isinstance(e, Mapping) for e in entries):
         raise StudyError("[[tests]]: must be an array of tables ([[tests]] entries), one per further test")
@@ -143,11 +157,14 @@ def _tests(doc: Mapping) -> tuple[s.TestSpec, ...]:
             if key not in values:
                 raise StudyError(f"{where} {key}: missing (a test names its rig and its measured target)")
         rig = _rig_table(_keyed(values["rig"], _KEYS["rig"], f"{where} rig"), f"{where} rig.")
-        target = _keyed(values["target"], _KEYS["test_target"], f"{where} target")
-        if "value" not in target:
-            raise StudyError(f"{where} target.value: missing (the measured value of this test)")
+        target = dict(_keyed(values["target"], _KEYS["test_target"], f"{where} target"))
+        if "value" not in target and "photos" not in target:
+            raise StudyError(f"{where} target.value: missing (the measured value of this test, or photos to "
+                             "measure it from)")
+        name = values.get("name", rig["name"])
+        photos = _photos(target, base_dir, f"{where} target.", hashes, f"{name}:")
         try:
-            target_spec = s.TargetSpec(**target)
+            target_spec = s.TargetSpec(photos=photos, **target)
             rig_spec = s.RigSpec(name=rig["name"], fidelity=rig["fidelity"], timeout_s=rig["timeout_s"],
                                  fixed=dict(values.get("fixed", {})))
         except StudyError as exc:  # "[target] value: ..." -> "[[tests]] 1 target.value: ..."
@@ -160,7 +177,7 @@ def _tests(doc: Mapping) -> tuple[s.TestSpec, ...]:
         if valid is not None and target_spec.response not in valid:
             raise StudyError(f"{where} target.response: {target_spec.response!r} is not a figure of rig "
                              f"{rig_spec.name!r} (valid: {', '.join(valid)})")
-        out.append(s.TestSpec(name=values.get("name", rig_spec.name), rig=rig_spec, target=target_spec))
+        out.append(s.TestSpec(name=name, rig=rig_spec, target=target_spec))
     return tuple(out)
 
 
@@ -290,7 +307,7 @@ def study_from_mapping(
         if fidelity not in FIDELITIES:
             raise StudyError(f"[rig] fidelity: {fidelity!r} is not one of {', '.join(FIDELITIES)}")
         hashes: dict[str, str] = dict(input_hashes or {})
-        tests = _tests(doc)
+        tests = _tests(doc, base_dir, hashes)
         material = _table(doc, "material", _KEYS["material"])
         material_file = None
         if "file" in material:
@@ -302,13 +319,7 @@ def study_from_mapping(
             raise StudyError("[material] file: missing (a material file, e.g. data/materials/rice_straw.toml)")
         fixed = _table(doc, "fixed", None)
         target = _table(doc, "target", _KEYS["target"])
-        photos = []
-        for i, photo in enumerate(target.pop("photos", [])):
-            path = _path(_typed(photo, str, f"[target] photos[{i}]"), base_dir, f"[target] photos[{i}]")
-            if not path.is_file():
-                raise StudyError(f"[target] photos[{i}]: {photo} does not exist (looked for {path})")
-            photos.append(str(path))
-            hashes[f"photo:{path.name}"] = file_sha256(path)
+        photos = _photos(target, base_dir, "[target] ", hashes, "")
         study = s.Study(
             name=head["name"],
             description=head.get("description", ""),
@@ -317,7 +328,7 @@ def study_from_mapping(
             material_file=material_file,
             rig=s.RigSpec(name=rig_table["name"], fidelity=fidelity, timeout_s=rig_table.get("timeout_s", 3600.0),
                           fixed=fixed),
-            target=s.TargetSpec(photos=tuple(photos), **target),
+            target=s.TargetSpec(photos=photos, **target),
             factors=_factors(doc, rig_table["name"]),
             **{name: _options(doc, name) for name in _OPTION_CLASSES},
             path=str(resolved.get("study_file") or source),
