@@ -9,7 +9,8 @@ spheres, the sample's mass (leymus2025 pours 10 g), steps, simulated time, wall 
 seconds, the pile's height and both flanks' angle and R² from the radial profile, and whether
 it is a pile: both flanks fitted with R² >= 0.9 (the goal of the funnel's speed issue). A count
 whose runs are all piles gives the smallest sample the rig measures at that fidelity; its CPU
-seconds are what one calibration run costs. Runs already in ``--out`` with the same params are
+seconds are what one calibration run costs (the funnel presets fill 1 000). With several seeds
+the summary gives the angle's mean and sd over them. Runs already in ``--out`` with the same params are
 reused (delete the folder to time them again).
 """
 
@@ -20,6 +21,7 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 from _cpu import children_cpu_s
 
 from calib.sim import simulate
@@ -75,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{'cpu_s':>7s} {'h_mm':>6s} {'angle':>6s} {'R2 l':>5s} {'R2 r':>5s}  pile stop")
     summary = []
     for count in counts:
-        piles = []
+        piles, angles = [], []
         for seed in parse_seeds(args.seeds):
             folder = Path(args.out) / args.fidelity / str(count) / str(seed)
             cpu0 = children_cpu_s()
@@ -86,7 +88,11 @@ def main(argv: list[str] | None = None) -> int:
             metrics = json.loads((folder / "result.json").read_text())["metrics"]
             print(row(count, seed, out, metrics, cpu), flush=True)
             piles.append(is_pile(out))
-        summary.append(f"{count:6d} particles: {sum(piles)}/{len(piles)} piles")
+            if out.get("repose_angle_deg") is not None:
+                angles.append(float(out["repose_angle_deg"]))
+        spread = (f", angle {np.mean(angles):.2f} deg, sd {np.std(angles, ddof=1):.2f} over {len(angles)} seeds"
+                  if len(angles) > 1 else "")
+        summary.append(f"{count:6d} particles: {sum(piles)}/{len(piles)} piles{spread}")
     print("\n".join(summary))
     return 0
 
