@@ -232,3 +232,17 @@ def test_first_base_batch_resolves_few_columns_in_yade_noise(cache, name, unreso
     assert first["unresolved"] == unresolved
     if case.model.seeds == 1:
         assert max(first["fd_rms_z"].values()) < 0.5
+
+
+def test_poured_names_nothing_and_says_its_recalibrations_did_not_get_back(diagnoses):
+    """The out-of-library pour (lab poured from 0.10-0.30 m, the base settles a loose column), from the cache: the
+    base does not converge at 2 seeds, so nothing is named; both recalibrations end above the base's chi-square
+    (started where the linear screening put them), and the text says they did not get back to the base's fit
+    instead of reading as an effect that worsens it."""
+    d = diagnoses["poured"]
+    assert d.chosen_name is None and not d.base.converged
+    assert d.to_dict()["verdict"].startswith("No effect named: the base calibration did not converge")
+    above = [c for c in d.confirmations if c["chi2_after"] > c["chi2_before"]]
+    assert {c["effect"] for c in above} == {"size_polydispersity", "wall_friction"}
+    lines = [line for line in d.summary().splitlines() if line.startswith("Recalibrated with")]
+    assert len(lines) == 2 and all("did not get back to the base's fit" in line for line in lines)

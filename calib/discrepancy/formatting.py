@@ -81,8 +81,15 @@ def format_diagnosis(data: dict) -> str:
         if confirmation["held_out_z_rmse_before"] is not None:
             held = (f", held-out z RMSE {confirmation['held_out_z_rmse_before']:.2f} -> "
                     f"{confirmation['held_out_z_rmse_after']:.2f}")
+        if confirmation.get("held_out_chi2_after_with_parameters") is not None:
+            held += (f" (held-out chi2 {confirmation['held_out_chi2_before']:.3g} -> "
+                     f"{confirmation['held_out_chi2_after_with_parameters']:.3g} with the parameters' uncertainty, "
+                     f"noise allows +{confirmation['held_out_growth_limit']:.3g})")
         if left is not None and left["p_value"] is not None:
             held += f", lack of fit left p = {left['p_value']:.2g}"
+        if confirmation["chi2_after"] > confirmation["chi2_before"]:
+            status = ("its search ended above the base's chi-square, which it matches with the effect at the base "
+                      f"model's own value: the recalibration did not get back to the base's fit; {status}")
         lines.append(
             f"Recalibrated with {confirmation['effect']}: chi2 {confirmation['chi2_before']:.4g} -> "
             f"{confirmation['chi2_after']:.4g}, p = {confirmation['p_value']:.2g}{held} "
