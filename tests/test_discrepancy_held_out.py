@@ -94,3 +94,18 @@ def test_true_effect_whose_extrapolation_is_uncertain_is_named(tmp_path, seed):
     assert plain_growth > c["held_out_growth_limit"]  # F alone is not enough: the parameters' uncertainty is
     assert c["held_out_chi2_after_with_parameters"] < c["held_out_chi2_after"]
     assert c["held_out_chi2_after_with_parameters"] - c["held_out_chi2_before"] <= c["held_out_growth_limit"]
+
+
+@pytest.mark.parametrize("name, truth, seed", [
+    ("liquid_bridge_cohesion", {**BASE_TRUTH, "surface_energy_per_moisture_j_m2_pct": 0.0008}, 2),
+    ("particle_elongation", {**BASE_TRUTH, "aspect_ratio": 3.0}, 16),
+])
+def test_a_stalled_recalibration_is_started_again_from_the_base(tmp_path, name, truth, seed):
+    """The recalibration starts where the screening re-tuned the base factors; in these noise draws it stalls there
+    (cohesion, seed 2: chi2 37.2 where the truth gives 8.0) and leaves a significant lack of fit, so the true effect
+    was "none explains it". Started once more from the base's own factors, it fits, and the effect is named."""
+    d = run(tmp_path, f"{name}{seed}", truth, seed=seed)
+    assert d.chosen_name == name
+    c = next(c for c in d.confirmations if c["effect"] == name)
+    assert c["restart"]["kept"] and c["restart"]["chi2"] == c["chi2_after"]
+    assert c["explains_residual"]

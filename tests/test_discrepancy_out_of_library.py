@@ -76,12 +76,15 @@ def test_out_of_library_case_ends_with_no_candidate_explains_it(denser):
     confirmed = [c for c in d.confirmations if c["confirmed"]]
     assert confirmed and not any(c["explains_residual"] for c in d.confirmations)
     best = min(confirmed, key=lambda c: c["chi2_after"])
-    assert best["effect"] == "size_polydispersity"
+    # polydispersity, cohesion and rolling resistance each explain about half (53-55 %): the nearest candidates
+    # all fit equally badly, none is the missing effect
+    assert {c["effect"] for c in confirmed} == {"size_polydispersity", "liquid_bridge_cohesion", "rolling_resistance"}
+    assert all(0.45 < c["fraction_explained"] < 0.6 for c in confirmed)
     assert best["lack_of_fit_after"]["p_value"] < alpha and 0.3 < best["fraction_explained"] < 0.8
     row = next(r for r in d.ranking["candidates"] if r["effect"] == best["effect"])
     text = data["verdict"]
     assert text.startswith("No candidate explains it: the base model disagrees with the data beyond noise")
-    assert f"The best, size_polydispersity, is ranked {row['rank']}" in text
+    assert f"The best, {best['effect']}, is ranked {row['rank']}" in text
     assert f"Holm-adjusted p = {row['p_holm']:.2g}" in text
     assert f"explains {100 * best['fraction_explained']:.0f} % but leaves a significant lack of fit" in text
     assert f"{best['chi2_before']:.4g} -> {best['chi2_after']:.4g}" in text
@@ -96,8 +99,8 @@ def test_out_of_library_case_ends_with_no_candidate_explains_it(denser):
 @pytest.mark.parametrize("seed", [2, 3])
 def test_other_noise_draws_name_no_candidate_either(tmp_path, seed):
     """Other noise draws put other candidates nearest: none is named. Seed 2's cohesion and polydispersity
-    each lower the chi-square significantly (157.6 -> 121.3 and -> 119.3) but the held-out lift's z RMSE grows
-    1.16 -> 5.65 and -> 5.06, so neither is confirmed; the base is rejected, so the verdict still says that no
+    each lower the chi-square significantly (157.6 -> 100.5 and -> 90.08) but the held-out lift's z RMSE grows
+    1.16 -> 4.59 and -> 5.34 (beyond noise with the parameters' uncertainty too), so neither is confirmed; the base is rejected, so the verdict still says that no
     candidate explains it, with each one's drop and why it does not count."""
     d = run(tmp_path, "denser", DENSER, seed=seed)
     data = d.to_dict()

@@ -87,6 +87,10 @@ def format_diagnosis(data: dict) -> str:
                      f"noise allows +{confirmation['held_out_growth_limit']:.3g})")
         if left is not None and left["p_value"] is not None:
             held += f", lack of fit left p = {left['p_value']:.2g}"
+        restart = confirmation.get("restart")
+        if restart:
+            held += (f", started again from {restart['start']}: chi2 {restart['chi2']:.4g}"
+                     f"{' (kept)' if restart['kept'] else ' (not kept)'}")
         if confirmation["chi2_after"] > confirmation["chi2_before"]:
             status = ("its search ended above the base's chi-square, which it matches with the effect at the base "
                       f"model's own value: the recalibration did not get back to the base's fit; {status}")

@@ -117,9 +117,11 @@ def _full_prediction(model: ConditionModel, point: Mapping[str, float], train: P
 
 
 def _recalibrate(case: Case, model: ConditionModel, measured: MeasuredData, effect: Effect, row: Mapping,
-                 base_params: Mapping[str, float], train: list, seeds: list[int], sigma: np.ndarray):
-    """Base factors plus the effect, started where the linear screening put them."""
-    shift = row.get("base_shift") or [0.0] * len(case.factors)
+                 base_params: Mapping[str, float], train: list, seeds: list[int], sigma: np.ndarray,
+                 shifted: bool = True):
+    """Base factors plus the effect, started where the linear screening put them (the effect's strength, and
+    the base factors re-tuned by the screening's ``base_shift``; with ``shifted`` False, at the base's own)."""
+    shift = (row.get("base_shift") if shifted else None) or [0.0] * len(case.factors)
     ranges = [ParameterRange(f.name, f.low, f.high, float(np.clip(base_params[f.name] + d, f.low, f.high)))
               for f, d in zip(case.factors, shift, strict=True)]
     for p in effect.parameters:
@@ -128,6 +130,24 @@ def _recalibrate(case: Case, model: ConditionModel, measured: MeasuredData, effe
     recal = calibrate(model, ranges, case.model.fixed, measured, train, seeds,
                       max_iterations=case.options.max_iterations, fd_step=case.options.fd_step, sigma=sigma)
     return recal, ranges
+
+
+def _fit_everywhere(case, model, measured, recal, held, seeds, sigma_all, n_params: int):
+    """A recalibration's prediction at every condition (held-out too), its residual table and lack of fit."""
+    full = _full_prediction(model, {**case.model.fixed, **recal.params}, recal.prediction, measured, held, seeds)
+    table = residual_table(measured, full, sigma_all, case.held_out)
+    return full, table, lack_of_fit(table, measured, n_params)
+
+
+def _significant(base, recal, k: int, alpha: float) -> bool:
+    """Whether a recalibration's chi-square drop counts: significant on k dof, positive delta-AIC, from a
+    converged base."""
+    drop = base.chi2 - recal.chi2
+    return bool(stats.chi2.sf(max(drop, 0.0), k) < alpha and drop - 2 * k > 0 and base.converged)
+
+
+def _lack_of_fit_left(lof: Mapping, case) -> bool:
+    return lof["p_value"] is not None and lof["p_value"] < case.options.alpha
 
 
 def _held_out_check(case, model, measured, recal, ranges, held, seeds, full, table_before, table_after,
@@ -204,19 +224,28 @@ def _confirm(case, model, measured, ranking, by_name, base, train, held, seeds, 
         if index > 0 and not ambiguous and any(c["confirmed"] and c["explains_residual"] for c in confirmations):
             break
         effect = by_name[row["effect"]]
-        recal, ranges = _recalibrate(case, model, measured, effect, row, base.params, train, seeds, base.sigma)
         k = len(effect.parameters)
+        recal, ranges = _recalibrate(case, model, measured, effect, row, base.params, train, seeds, base.sigma)
+        full, tables[effect.name], lof_after = _fit_everywhere(case, model, measured, recal, held, seeds, sigma_all,
+                                                               len(base.params) + k)
+        significant = _significant(base, recal, k, alpha)
+        restart = None
+        if significant and _lack_of_fit_left(lof_after, case) and row.get("base_shift"):
+            # the search may have stalled in the factors the screening re-tuned: once more from the base's own
+            again, ranges_again = _recalibrate(case, model, measured, effect, row, base.params, train, seeds,
+                                               base.sigma, shifted=False)
+            restart = {"start": "the base's own factors", "chi2": again.chi2, "kept": again.chi2 < recal.chi2}
+            if restart["kept"]:
+                recal, ranges = again, ranges_again
+                full, tables[effect.name], lof_after = _fit_everywhere(case, model, measured, recal, held, seeds,
+                                                                       sigma_all, len(base.params) + k)
         drop = base.chi2 - recal.chi2
         p_value = float(stats.chi2.sf(max(drop, 0.0), k))
-        point = {**case.model.fixed, **recal.params}
-        full = _full_prediction(model, point, recal.prediction, measured, held, seeds)
-        tables[effect.name] = residual_table(measured, full, sigma_all, case.held_out)
         held_after = held_out_z_rmse(tables[effect.name])
-        significant = p_value < alpha and drop - 2 * k > 0 and base.converged
+        significant = _significant(base, recal, k, alpha)
         check = _held_out_check(case, model, measured, recal, ranges, held, seeds, full, table_before,
                                 tables[effect.name], decides=significant)
         held_ok = check.pop("held_ok")
-        lof_after = lack_of_fit(tables[effect.name], measured, len(base.params) + k)
         confirmations.append({
             "effect": effect.name, "chi2_before": base.chi2, "base_converged": base.converged,
             "recalibration_converged": recal.converged, "chi2_after": recal.chi2, "delta_chi2": drop,
@@ -227,7 +256,7 @@ def _confirm(case, model, measured, ranking, by_name, base, train, held, seeds, 
             "reason": _unconfirmed_reason(base, held_ok),
             "fraction_explained": drop / base.chi2 if base.chi2 > 0 else 0.0,
             "lack_of_fit_after": lof_after,
-            "explains_residual": lof_after["p_value"] is None or lof_after["p_value"] >= case.options.alpha,
+            "explains_residual": not _lack_of_fit_left(lof_after, case), "restart": restart,
             "trends_after": [t for t in trends(tables[effect.name], measured.observables, case.variables)
                              if t["p_value"] < case.options.alpha],
             "worst_after": _worst(tables[effect.name]),
