@@ -132,6 +132,26 @@ def _recalibrate(case: Case, model: ConditionModel, measured: MeasuredData, effe
     return recal, ranges
 
 
+def _recalibrated(case, model, measured, effect, row, base, train, held, seeds, sigma_all, alpha: float):
+    """The recalibration with ``effect`` (:func:`_recalibrate`), its prediction everywhere, residual table, lack
+    of fit, and its restart: when its drop counts but it leaves a significant lack of fit, the search may have
+    stalled in the factors the screening re-tuned, so it runs once more from the base's own and the better fit
+    is kept (``restart``: where from, its chi-square, whether kept; None when not needed)."""
+    n_params = len(base.params) + len(effect.parameters)
+    recal, ranges = _recalibrate(case, model, measured, effect, row, base.params, train, seeds, base.sigma)
+    full, table, lof = _fit_everywhere(case, model, measured, recal, held, seeds, sigma_all, n_params)
+    if not (_significant(base, recal, len(effect.parameters), alpha) and _lack_of_fit_left(lof, case)
+            and row.get("base_shift")):
+        return recal, ranges, full, table, lof, None
+    again, ranges_again = _recalibrate(case, model, measured, effect, row, base.params, train, seeds, base.sigma,
+                                       shifted=False)
+    restart = {"start": "the base's own factors", "chi2": again.chi2, "kept": again.chi2 < recal.chi2}
+    if not restart["kept"]:
+        return recal, ranges, full, table, lof, restart
+    return (again, ranges_again, *_fit_everywhere(case, model, measured, again, held, seeds, sigma_all, n_params),
+            restart)
+
+
 def _fit_everywhere(case, model, measured, recal, held, seeds, sigma_all, n_params: int):
     """A recalibration's prediction at every condition (held-out too), its residual table and lack of fit."""
     full = _full_prediction(model, {**case.model.fixed, **recal.params}, recal.prediction, measured, held, seeds)
@@ -225,20 +245,8 @@ def _confirm(case, model, measured, ranking, by_name, base, train, held, seeds, 
             break
         effect = by_name[row["effect"]]
         k = len(effect.parameters)
-        recal, ranges = _recalibrate(case, model, measured, effect, row, base.params, train, seeds, base.sigma)
-        full, tables[effect.name], lof_after = _fit_everywhere(case, model, measured, recal, held, seeds, sigma_all,
-                                                               len(base.params) + k)
-        significant = _significant(base, recal, k, alpha)
-        restart = None
-        if significant and _lack_of_fit_left(lof_after, case) and row.get("base_shift"):
-            # the search may have stalled in the factors the screening re-tuned: once more from the base's own
-            again, ranges_again = _recalibrate(case, model, measured, effect, row, base.params, train, seeds,
-                                               base.sigma, shifted=False)
-            restart = {"start": "the base's own factors", "chi2": again.chi2, "kept": again.chi2 < recal.chi2}
-            if restart["kept"]:
-                recal, ranges = again, ranges_again
-                full, tables[effect.name], lof_after = _fit_everywhere(case, model, measured, recal, held, seeds,
-                                                                       sigma_all, len(base.params) + k)
+        recal, ranges, full, tables[effect.name], lof_after, restart = _recalibrated(
+            case, model, measured, effect, row, base, train, held, seeds, sigma_all, alpha)
         drop = base.chi2 - recal.chi2
         p_value = float(stats.chi2.sf(max(drop, 0.0), k))
         held_after = held_out_z_rmse(tables[effect.name])
