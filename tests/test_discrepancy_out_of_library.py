@@ -100,7 +100,8 @@ def test_out_of_library_case_ends_with_no_candidate_explains_it(denser):
 def test_other_noise_draws_name_no_candidate_either(tmp_path, seed):
     """Other noise draws put other candidates nearest: none is named. Seed 2's cohesion and polydispersity
     each lower the chi-square significantly (157.6 -> 100.5 and -> 90.08) but the held-out lift's z RMSE grows
-    1.16 -> 4.59 and -> 5.34 (beyond noise with the parameters' uncertainty too), so neither is confirmed; the base is rejected, so the verdict still says that no
+    1.16 -> 4.59 and -> 5.34 (beyond noise with the parameters' uncertainty too), so neither is confirmed; the
+    base is rejected, so the verdict still says that no
     candidate explains it, with each one's drop and why it does not count."""
     d = run(tmp_path, "denser", DENSER, seed=seed)
     data = d.to_dict()
