@@ -43,14 +43,14 @@ def _measure_photo(photo: str, rig: str, px_per_mm: float | None, overlay_path: 
 
 
 def _where(study: Study, test: TestSpec) -> str:
-    if test.name == study.rig.name and test.rig is study.rig:
+    if study.is_main_test(test):
         return "[target]"
     return f"[[tests]] {[t.name for t in study.tests].index(test.name) + 1} target"
 
 
 def _measure_test(study: Study, test: TestSpec, layout: StudyLayout, logger) -> tuple[float, float | None]:
     """Measure one test's photographs; their mean angle and sd (the given sd for one photo)."""
-    main = test.name == study.rig.name and test.rig is study.rig
+    main = study.is_main_test(test)
     angles = []
     for photo in test.target.photos:
         name = Path(photo).stem if main else f"{test.name}-{Path(photo).stem}"

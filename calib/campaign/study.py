@@ -433,9 +433,13 @@ class Study:
         """Every test: the main one (``[rig]``, ``[target]``, named after its rig) first, then ``[[tests]]``."""
         return (TestSpec(self.rig.name, self.rig, self.target), *self.tests)
 
+    def is_main_test(self, test: TestSpec) -> bool:
+        """Whether ``test`` is the main one (``[rig]``, ``[target]``: the first of :attr:`all_tests`)."""
+        return test.name == self.rig.name and test.rig is self.rig
+
     def for_test(self, test: TestSpec) -> Study:
         """The study as if ``test`` were its only test (its rig and target; same material, factors, options)."""
-        if test.name == self.rig.name and test.rig is self.rig:
+        if self.is_main_test(test):
             return replace(self, tests=())
         hashes = dict(self.input_hashes)
         hashes["rig_params"] = hashes.get(f"rig_params:{test.name}", "")

@@ -51,13 +51,15 @@ def held_out_z_rmse(table: pd.DataFrame) -> float | None:
     return float(np.sqrt(np.mean(rows["z"] ** 2))) if len(rows) else None
 
 
-def growth_limit(table: pd.DataFrame, measured: MeasuredData) -> float:
+def growth_limit(table: pd.DataFrame, measured: MeasuredData) -> float | None:
     """How much the held-out chi-square may grow by noise alone: ``n`` times the F quantile on ``n``
     and the fewest dof of the held-out rows' replicate sd (:meth:`MeasuredData.replicate_dof`:
     their sigma is estimated from replicates, and with few dof chi-square's quantile would take a
-    low estimate of it for a large error)."""
+    low estimate of it for a large error). None without held-out conditions."""
     rows = _rows(table)
     n = len(rows)
+    if n == 0:
+        return None
     dof = min((measured.replicate_dof(c, o) for c, o in zip(rows["condition"], rows["observable"], strict=True)),
               default=0)
     if dof < 1:

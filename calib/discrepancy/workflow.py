@@ -171,10 +171,11 @@ def _lack_of_fit_left(lof: Mapping, case) -> bool:
 
 
 def _held_out_check(case, model, measured, recal, ranges, held, seeds, full, table_before, table_after,
-                    decides: bool) -> dict:
+                    decides: bool) -> tuple[bool, dict]:
     """Whether the held-out chi-square grew beyond noise (:mod:`calib.discrepancy.held_out`); the
     parameters' uncertainty is carried to the held-out conditions only when the plain test says it
-    grew and the answer ``decides`` the verdict (its runs are spent only then)."""
+    grew and the answer ``decides`` the verdict (its runs are spent only then). Whether it passed, and the
+    figures recorded."""
     before, after = held_out_chi2(table_before), held_out_chi2(table_after)
     check = {"held_out_chi2_before": before, "held_out_chi2_after": after,
              "held_out_chi2_after_with_parameters": None, "held_out_growth_limit": growth_limit(table_before, measured)}
@@ -186,8 +187,7 @@ def _held_out_check(case, model, measured, recal, ranges, held, seeds, full, tab
                                           measured.observables_by_condition([c.id for c in held]))
         check["held_out_chi2_after_with_parameters"] = held_out_chi2(table_after, covariance)
         worse = check["held_out_chi2_after_with_parameters"] - before > check["held_out_growth_limit"]
-    check["held_ok"] = not worse
-    return check
+    return not worse, check
 
 
 def _worst(table) -> dict:
@@ -251,9 +251,8 @@ def _confirm(case, model, measured, ranking, by_name, base, train, held, seeds, 
         p_value = float(stats.chi2.sf(max(drop, 0.0), k))
         held_after = held_out_z_rmse(tables[effect.name])
         significant = _significant(base, recal, k, alpha)
-        check = _held_out_check(case, model, measured, recal, ranges, held, seeds, full, table_before,
-                                tables[effect.name], decides=significant)
-        held_ok = check.pop("held_ok")
+        held_ok, check = _held_out_check(case, model, measured, recal, ranges, held, seeds, full, table_before,
+                                         tables[effect.name], decides=significant)
         confirmations.append({
             "effect": effect.name, "chi2_before": base.chi2, "base_converged": base.converged,
             "recalibration_converged": recal.converged, "chi2_after": recal.chi2, "delta_chi2": drop,
